@@ -45,3 +45,32 @@ def test_spectral_radius_predicts_growth_in_simulation(hub):
     else:
         assert late > early
         assert growth_per_sample == pytest.approx(st.spectral_radius, rel=2e-3)
+
+
+def test_critical_damping_separates_growth_from_decay_in_simulation():
+    """The damping the loop needs, checked by flying the loop just below and just above it."""
+    from slewopt.design.sampled import critical_damping
+    from slewopt.model.modal import with_damping
+
+    beams = BeamSpec(4, 0.1409, 1.2972, 23.56, 1.2958, 1.7104)
+    modal = truncate(build_model(HubBeamStructure(0.05, beams), 12), 3)
+    gains = np.array([21.2, 5.65, 0.0])
+    f = rate_filter(75.0, 10.0)
+    z = critical_damping(modal, gains, 75.0, f, tol=1e-5)
+    assert z is not None and 0.005 < z < 0.3
+    assert not sampled_loop_stability(with_damping(modal, z - 1e-5), gains, 75.0, f).stable
+    cfg = LoopConfig(sample_rate=75.0, substeps=1, duration=30.0, sensors=Sensors(rate=f))
+    growth = []
+    for zeta in (0.8 * z, 1.25 * z):
+        m = with_damping(modal, zeta)
+        x0 = m.rest_state(0.0)
+        x0[m.n_modes + 2] = 1e-3
+        h = simulate_loop(FrictionPlant(m), fixed_point_reference(0.0), gains, x0, cfg)
+        n = h.t.size // 3
+        growth.append(np.max(np.abs(h.rate[0, -n:])) / np.max(np.abs(h.rate[0, n:2 * n])))
+    assert growth[0] > 1.0 > growth[1]
+    # a heavy hub with gentle gains and the true rate: stable undamped, nothing needed
+    heavy = truncate(build_model(HubBeamStructure(5.0, beams), 12), 3)
+    assert critical_damping(heavy, np.array([1.0, 0.5, 0.0]), 75.0, None) == 0.0
+    with pytest.raises(ValueError, match="damping_ratio"):
+        with_damping(modal, 1.0)

@@ -61,7 +61,7 @@ def test_simulate_command_json(capsys):
                 "residual_energy"):
         assert key in d
     assert d["peak_torque"] <= 400.0 + 1e-9
-    assert d["sampled_loop"]["stable"] is True
+    assert d["continuous_loop"]["stable"] is True and d["continuous_loop"]["max_real_part"] < 0
     assert main(["simulate", "problems/tamu1991.toml", "--law", "I", "--gains", "1,1,-5"]) == 2
     assert "stable region" in capsys.readouterr().err
 
@@ -76,3 +76,17 @@ def test_exact_law_reference_ends_at_the_target(tamu):
     # the flexible response has converged to rest at the target (up to residual vibration)
     np.testing.assert_allclose(theta, tamu.maneuver.final, atol=1e-3 * tamu.maneuver.angle)
     assert np.all(np.abs(rate) < 1e-2 * tamu.maneuver.angle)
+
+
+def test_simulate_command_on_the_nonlinear_plant(capsys):
+    argv = ["simulate", "problems/tamu1991.toml", "--law", "II", "--modes", "3", "--elements",
+            "4", "--duration", "6", "--json"]
+    assert main(argv) == 0
+    lin = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--plant", "nonlinear"]) == 0
+    non = json.loads(capsys.readouterr().out)
+    assert lin["plant"] == "linear" and non["plant"] == "nonlinear" and non["n_flexible"] == 3
+    # the higher-order terms of a 40 deg slew are small: same overshoot to a few percent, not
+    # identical
+    assert non["overshoot_deg"] == pytest.approx(lin["overshoot_deg"], rel=5e-2)
+    assert non["overshoot_deg"] != lin["overshoot_deg"]

@@ -2,6 +2,7 @@
 
 import copy
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -189,6 +190,9 @@ def test_same_problem_in_si_and_oz_in_units():
                  (oz.experiment, si.experiment), (oz.design, si.design)):  # fmt: skip
         for name, value in vars(a).items():
             other = getattr(b, name)
+            if value is None:  # optional settings left out of both files
+                assert other is None, name
+                continue
             assert value == pytest.approx(other, rel=1e-12), name
     assert oz.structure.hub_inertia == pytest.approx(si.structure.hub_inertia, rel=1e-12)
     assert oz.structure.damping_ratio == si.structure.damping_ratio
@@ -705,3 +709,31 @@ def test_uncertainty_table():
     data["uncertainty"] = {"stifness": 0.1}
     with pytest.raises(ProblemError, match=r"unknown field 'uncertainty\.stifness'"):
         parse_problem(data)
+
+
+def test_tuning_table_converts_and_validates():
+    from slewopt.design.search import OBJECTIVES
+    from slewopt.problem.spec import TUNING_OBJECTIVES, Tuning
+
+    assert tuple(OBJECTIVES) == TUNING_OBJECTIVES  # one list, two layers
+    assert parse_problem(hub_beams()).tuning == Tuning()
+    d = hub_beams()
+    d["tuning"] = {"objective": "itae", "max_overshoot": "3 deg", "max_settling": "8 s",
+                   "max_mu": "10 deg/s", "min_stability_margin": 0.01}
+    t = parse_problem(d).tuning
+    assert t.objective == "itae" and t.max_settling == 8.0 and t.max_saturation is None
+    assert t.max_overshoot == pytest.approx(math.radians(3))
+    assert t.max_mu == pytest.approx(math.radians(10)) and t.min_stability_margin == 0.01
+    for key, value, allowed in (("objective", "fastest", "one of 'settling_time'"),
+                                ("max_settling", "-1 s", "must be positive"),
+                                ("max_mu", "3 deg", "an angular rate"),
+                                ("min_stability_margin", 1.5, "[0, 1)")):
+        bad = hub_beams()
+        bad["tuning"] = {key: value}
+        with pytest.raises(ProblemError, match=re.escape(allowed)) as err:
+            parse_problem(bad)
+        assert err.value.field == f"tuning.{key}"
+    tl = lumped()
+    tl["tuning"] = {"max_overshoot": "2 cm", "max_mu": "0.1 m/s"}
+    t = parse_problem(tl).tuning
+    assert t.max_overshoot == pytest.approx(0.02) and t.max_mu == pytest.approx(0.1)

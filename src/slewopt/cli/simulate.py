@@ -7,8 +7,9 @@ import dataclasses
 import numpy as np
 
 from slewopt.cli.common import add_problem_argument, dumps, load, table
-from slewopt.design.sampled import sampled_loop_stability
-from slewopt.loop.experiment import LAWS, run_problem
+from slewopt.design.sampled import critical_damping, sampled_loop_stability
+from slewopt.loop.continuous import closed_loop_matrix
+from slewopt.loop.experiment import LAWS, plant_problem, run_problem
 from slewopt.loop.laws import Gains
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.problem.units import to_display
@@ -29,14 +30,20 @@ def register(sub) -> None:
     p.add_argument("--umax", type=float, default=None,
                    help="torque limit in the problem's torque unit (default: the problem's)")
     p.add_argument("--ideal", action="store_true",
-                   help="exact sensors, no friction, noise or disturbance, 2 kHz loop")
+                   help="the exact continuous law on the undamped model: no sampling, sensors, "
+                   "friction, noise or disturbance (torque saturation stays)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--modes", type=int, default=10, metavar="N")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
     p.add_argument("--duration", type=float, default=None, help="seconds (default: problem's)")
     p.add_argument("--band", type=float, default=0.02, help="settling band, fraction of slew")
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
-                   help="modal damping ratio of the flexible modes (default: the problem's)")
+                   help="modal damping of the flexible modes (default: "
+                   "experiment.damping_ratio, or the structure's with --ideal)")
+    p.add_argument("--plant", choices=("linear", "nonlinear"), default="linear",
+                   help="nonlinear: the large-slew model with its higher-order (centrifugal, "
+                   "Coriolis) terms, integrated by CVODES (slower; --ideal then flies a 2 kHz "
+                   "sampled stand-in)")
     p.add_argument("--allow-unstable", action="store_true",
                    help="simulate gains outside the Lyapunov-stable region")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -61,7 +68,7 @@ def parse_gains(text: str | None, law: str, torque_unit: str) -> tuple[float, fl
 
 def run(args) -> int:
     """Simulate and print the metrics (text or JSON)."""
-    problem = load(args)
+    problem = plant_problem(load(args), ideal=args.ideal)
     if args.damping is not None:
         if not 0 <= args.damping < 1:
             raise ValueError(f"--damping = {args.damping}: must be in [0, 1)")
@@ -71,18 +78,40 @@ def run(args) -> int:
     g = parse_gains(args.gains, args.law, u.torque)
     gains = Gains(*g, allow_unstable=args.allow_unstable)
     u_max = None if args.umax is None else args.umax / to_display(1.0, u.torque)
-    modal = truncate(build_model(problem, args.elements), args.modes)
-    result = run_problem(problem, modal, args.law, gains, ideal=args.ideal, alpha=args.alpha,
-                         u_max=u_max, seed=args.seed, duration=args.duration,
-                         band_fraction=args.band)
+    if args.plant == "nonlinear":
+        from slewopt.loop.nonlinear import run_problem_nonlinear
+
+        result = run_problem_nonlinear(problem, args.law, gains, n_elements=args.elements,
+                                       n_flexible=args.modes, hot=True, ideal=args.ideal,
+                                       alpha=args.alpha, u_max=u_max, seed=args.seed,
+                                       duration=args.duration, band_fraction=args.band)
+        modal = result.modal
+    else:
+        modal = truncate(build_model(problem, args.elements), args.modes)
+        result = run_problem(problem, modal, args.law, gains, ideal=args.ideal,
+                             alpha=args.alpha, u_max=u_max, seed=args.seed,
+                             duration=args.duration, band_fraction=args.band)
     met = result.metrics.member(0)
     cfg = result.config
-    stab = sampled_loop_stability(modal, gains.as_array(), cfg.sample_rate, cfg.sensors.rate)
+    if args.ideal:
+        poles = np.linalg.eigvals(closed_loop_matrix(modal, gains))
+        flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
+        loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
+                else 0.0, "stable": bool(flex.size == 0 or np.max(flex.real) < 0)}
+    else:
+        stab = sampled_loop_stability(modal, gains.as_array(), cfg.sample_rate,
+                                      cfg.sensors.rate)
+        needed = None if stab.stable else critical_damping(modal, gains.as_array(),
+                                                           cfg.sample_rate, cfg.sensors.rate)
+        loop = {"sample_rate_hz": cfg.sample_rate, "spectral_radius": stab.spectral_radius,
+                "worst_frequency_hz": stab.worst_frequency_hz, "stable": stab.stable,
+                "damping_needed": needed}
     deg = np.degrees
     d = {
         "problem": problem.name, "law": args.law, "ideal": args.ideal, "seed": args.seed,
+        "plant": args.plant,
         "gains": [to_display(g[0], u.torque), to_display(g[1], u.torque), g[2]],
-        "n_flexible": args.modes,
+        "n_flexible": modal.n_modes - 1,
         "overshoot_deg": deg(met["overshoot"]),
         "settling_time_s": None if not np.isfinite(met["settling_time"]) else met[
             "settling_time"],
@@ -94,10 +123,8 @@ def run(args) -> int:
         if np.isfinite(met["peak_root_moment"]) else None,
         "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
         if np.isfinite(met["peak_tip_deflection"]) else None,
-        "bearing_events": result.history.events,
-        "sampled_loop": {"sample_rate_hz": cfg.sample_rate,
-                         "spectral_radius": stab.spectral_radius,
-                         "worst_frequency_hz": stab.worst_frequency_hz, "stable": stab.stable},
+        ("saturation_switches" if args.ideal else "bearing_events"): result.history.events,
+        ("continuous_loop" if args.ideal else "sampled_loop"): loop,
         "units": {"peak_torque": u.torque, "residual_energy": u.torque,
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length},
     }
@@ -106,11 +133,13 @@ def run(args) -> int:
     if args.json:
         print(dumps(d))
         return 0
-    setting = "ideal (2 kHz, exact sensors, no friction or noise)" if args.ideal else (
+    setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if args.plant == "nonlinear"
+               else "ideal (exact continuous loop, no friction or noise)") if args.ideal else (
         f"realistic ({cfg.sample_rate:g} Hz loop, encoder, rate filter, gauges, friction, "
         f"disturbances, seed {args.seed})")
     print(f"{problem.name}: law {args.law}, gains {d['gains'][0]:g}, {d['gains'][1]:g}, "
-          f"{d['gains'][2]:g}; {setting}; rigid + {args.modes} modes, damping "
+          f"{d['gains'][2]:g}; {setting}; {args.plant} plant, rigid + {modal.n_modes - 1} "
+          f"modes, damping "
           f"{problem.structure.damping_ratio:g}")
     st = "never within the run" if d["settling_time_s"] is None else f"{d['settling_time_s']:.2f}"
     rows = [["overshoot [deg]", f"{d['overshoot_deg']:.3f}"],
@@ -122,7 +151,14 @@ def run(args) -> int:
     if d["peak_root_moment"] is not None:
         rows.append([f"peak root moment [{u.torque}]", f"{d['peak_root_moment']:.1f}"])
         rows.append([f"peak tip deflection [{u.length}]", f"{d['peak_tip_deflection']:.3f}"])
-    rows.append(["sampled-loop spectral radius", f"{stab.spectral_radius:.5f}"
-                 + ("" if stab.stable else f" UNSTABLE near {stab.worst_frequency_hz:.1f} Hz")])
+    if args.ideal:
+        rows.append(["continuous loop: largest pole real part [1/s]",
+                     f"{loop['max_real_part']:.4g}" + ("" if loop["stable"] else " UNSTABLE")])
+    else:
+        rows.append(["sampled-loop spectral radius", f"{stab.spectral_radius:.5f}" + (
+            "" if stab.stable else f" UNSTABLE near {stab.worst_frequency_hz:.1f} Hz")])
+        if not stab.stable:
+            rows.append(["modal damping the loop needs",
+                         "none suffices (<= 0.5)" if needed is None else f">= {needed:.4f}"])
     print(table(["metric", "value"], rows))
     return 0

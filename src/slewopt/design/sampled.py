@@ -17,9 +17,9 @@ import scipy.linalg
 import scipy.signal
 
 from slewopt.loop.sensors import DigitalFilter
-from slewopt.model.modal import ModalModel
+from slewopt.model.modal import ModalModel, with_damping
 
-__all__ = ["SampledStability", "sampled_loop_stability"]
+__all__ = ["SampledStability", "critical_damping", "sampled_loop_stability"]
 
 
 @dataclass(frozen=True)
@@ -115,3 +115,29 @@ def sampled_loop_stability(modal: ModalModel, gains: np.ndarray, sample_rate: fl
     ev = np.linalg.eigvals(M)
     i = int(np.argmax(np.abs(ev)))
     return SampledStability(ev, float(np.abs(ev[i])), float(abs(np.angle(ev[i])) / (2 * np.pi * T)))
+
+
+def critical_damping(modal: ModalModel, gains: np.ndarray, sample_rate: float,
+                     rate_filter: DigitalFilter | None = None, *, delay: bool = False,
+                     zeta_max: float = 0.5, tol: float = 1e-4) -> float | None:
+    """Least uniform modal damping of the flexible modes that makes the sampled loop stable.
+
+    Bisection on ``zeta`` (the plant's own damping is replaced). Returns 0.0 if the undamped
+    plant is already stable and ``None`` if even ``zeta_max`` does not stabilize the loop (the
+    instability is then not a lightly damped mode's: e.g. gains too high for the sample rate).
+    By construction the returned value is stable and ``value - tol`` is not (stability need not
+    be monotone in ``zeta`` in general; it is for a lightly damped mode destabilized by lag).
+    """
+    def stable(zeta: float) -> bool:
+        return sampled_loop_stability(with_damping(modal, zeta), gains, sample_rate,
+                                      rate_filter, delay=delay).stable
+
+    if stable(0.0):
+        return 0.0
+    if not stable(zeta_max):
+        return None
+    lo, hi = 0.0, zeta_max
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if stable(mid) else (mid, hi)
+    return hi

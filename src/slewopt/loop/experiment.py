@@ -2,15 +2,23 @@
 
 This is where a problem file's ``[experiment]`` settings become a :class:`LoopConfig`, and the
 paper's laws become references and gains; the command line and the gain search both start here.
+
+Two settings: *realistic* (the problem's digital loop, sensors, friction and disturbances,
+:func:`~slewopt.loop.simulate.simulate_loop`) and *ideal*: the exact continuous law, no
+sampling, sensors, friction, noise or disturbances, only the torque limit
+(:func:`~slewopt.loop.continuous.simulate_continuous`, outputs on a uniform grid of
+``IDEAL_OUTPUT_STEP``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from slewopt.loop.continuous import simulate_continuous
 from slewopt.loop.laws import (
     Gains,
     Reference,
@@ -26,25 +34,76 @@ from slewopt.model.modal import ModalModel
 from slewopt.problem.spec import HubBeamStructure, Problem
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
-__all__ = ["IDEAL_RATE", "LAWS", "ClosedLoopRun", "loop_config", "make_reference", "run_problem"]
+__all__ = ["IDEAL_OUTPUT_STEP", "IDEAL_RATE", "LAWS", "ClosedLoopRun", "IdealLoopConfig",
+           "loop_config", "make_reference", "plant_problem", "run_problem"]
 
 LAWS = ("I", "II", "exact")
-IDEAL_RATE = 2000.0  # Hz: the "continuous" ideal loop is closed this fast, with exact sensors
+IDEAL_RATE = 2000.0
+"""Hz: the rate of the *sampled stand-in* for the ideal loop, where a sampled loop is still
+needed: the batched gain search (``slewopt tune --ideal`` flies its candidates through
+:func:`~slewopt.loop.simulate.simulate_loop` with the ideal config), the sampled-loop stability
+report, and the grid the Eq 20 reference is sampled on. The ideal *run* itself
+(:func:`run_problem` with ``ideal=True``) is the exact continuous loop and has no rate."""
+IDEAL_OUTPUT_STEP = 1e-3  # s: output grid of the ideal (continuous) run
+
+
+@dataclass(frozen=True)
+class IdealLoopConfig(LoopConfig):
+    """The ideal setting: exact sensors, no friction, noise or disturbances; torque limit kept.
+
+    :func:`run_problem` flies it as the exact continuous loop
+    (:func:`~slewopt.loop.continuous.simulate_continuous`) with outputs every ``output_step``.
+    As a :class:`LoopConfig` (``sample_rate = IDEAL_RATE``, one substep) it is also the sampled
+    stand-in that batched tools (the gain search) run through
+    :func:`~slewopt.loop.simulate.simulate_loop`.
+
+    Attributes
+    ----------
+    output_step : float
+        Spacing of the continuous run's output grid [s], ``> 0``.
+    """
+
+    output_step: float = IDEAL_OUTPUT_STEP
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (math.isfinite(self.output_step) and self.output_step > 0):
+            raise ValueError(f"output_step = {self.output_step!r}: must be a finite number > 0 "
+                             "[s]")
+
+
+def plant_problem(problem: Problem, *, ideal: bool = False) -> Problem:
+    """The problem whose structure is the closed-loop plant of the realistic or ideal setting.
+
+    Realistic: the structure with the hardware's modal damping ``experiment.damping_ratio``
+    (when the problem file gives one). Ideal: the structure as modelled (the paper's Eqs 5 are
+    undamped), so every reality of the experiment is off.
+    """
+    zeta = problem.experiment.damping_ratio
+    if ideal or zeta is None:
+        return problem
+    return dataclasses.replace(problem, structure=dataclasses.replace(
+        problem.structure, damping_ratio=zeta))
 
 
 def loop_config(problem: Problem, *, ideal: bool = False, u_max: float | None = None,
-                seed: int = 0, duration: float | None = None) -> LoopConfig:
+                seed: int = 0, duration: float | None = None,
+                output_step: float | None = None) -> LoopConfig:
     """The digital loop of the problem's experiment, or the ideal one.
 
-    Ideal: exact sensors, no friction, noise or disturbance, loop closed at ``IDEAL_RATE`` (the
-    continuous law to within half a millisecond of hold); torque saturation stays.
+    Ideal: an :class:`IdealLoopConfig`, the exact continuous law (exact sensors, no friction,
+    noise or disturbance; torque saturation stays) with outputs every ``output_step``
+    (default ``IDEAL_OUTPUT_STEP``); its ``sample_rate`` is ``IDEAL_RATE``, for the tools that
+    need a sampled stand-in. ``output_step`` is ignored by the realistic loop.
     """
     e = problem.experiment
     u_max = problem.maneuver.torque_limit if u_max is None else u_max
     duration = e.duration if duration is None else duration
     if ideal:
-        return LoopConfig(sample_rate=IDEAL_RATE, substeps=1, duration=duration, u_max=u_max,
-                          seed=seed)
+        return IdealLoopConfig(sample_rate=IDEAL_RATE, substeps=1, duration=duration,
+                               u_max=u_max, seed=seed,
+                               output_step=IDEAL_OUTPUT_STEP if output_step is None
+                               else output_step)
     ratio = e.gauge_sample_rate / e.sample_rate
     substeps = round(ratio)
     if abs(ratio - substeps) > 1e-9 or substeps < 1:
@@ -109,18 +168,29 @@ class ClosedLoopRun:
 def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np.ndarray, *,
                 ideal: bool = False, alpha: float | None = None, u_max: float | None = None,
                 seed: int = 0, duration: float | None = None, band_fraction: float = 0.02,
-                store_outputs: bool = True) -> ClosedLoopRun:
+                store_outputs: bool = True, output_step: float | None = None) -> ClosedLoopRun:
     """Fly the problem's slew with ``law`` and ``gains`` (one :class:`Gains` or an (n, 3) batch
-    already checked against the stable region)."""
-    config = loop_config(problem, ideal=ideal, u_max=u_max, seed=seed, duration=duration)
-    e = problem.experiment
-    plant = FrictionPlant(modal, 0.0 if ideal else e.friction_coulomb,
-                          0.0 if ideal else e.friction_viscous)
+    already checked against the stable region).
+
+    Realistic: the sampled loop of the experiment. Ideal: the exact continuous loop
+    (:func:`~slewopt.loop.continuous.simulate_continuous`; the Eq 20 reference rebuilt exactly
+    from ``modal``, its design model), outputs every ``output_step`` (default
+    ``IDEAL_OUTPUT_STEP``).
+    """
+    config = loop_config(problem, ideal=ideal, u_max=u_max, seed=seed, duration=duration,
+                         output_step=output_step)
     ref = make_reference(problem, modal, law, config, alpha=alpha, u_max=u_max)
     g = gains.as_array() if isinstance(gains, Gains) else np.atleast_2d(gains)
     m = problem.maneuver
-    hist = simulate_loop(plant, ref, g, modal.rest_state(m.start), config,
-                         store_outputs=store_outputs)
+    if ideal:
+        hist = simulate_continuous(modal, ref, g, modal.rest_state(m.start), u_max=config.u_max,
+                                   duration=config.duration, t_eval=config.output_step,
+                                   design=modal, store_outputs=store_outputs)
+    else:
+        e = problem.experiment
+        plant = FrictionPlant(modal, e.friction_coulomb, e.friction_viscous)
+        hist = simulate_loop(plant, ref, g, modal.rest_state(m.start), config,
+                             store_outputs=store_outputs)
     metrics = slew_metrics(hist, modal, m.start, m.final, u_max=config.u_max,
                            band_fraction=band_fraction)
     return ClosedLoopRun(hist, metrics, ref, config, np.atleast_2d(g), modal, law)

@@ -19,7 +19,7 @@ gains outside that region are refused unless the caller asks for them explicitly
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,7 @@ __all__ = [
     "G3_LIMIT",
     "Gains",
     "Reference",
+    "ReferenceBatch",
     "check_stable_region",
     "exact_reference",
     "fixed_point_reference",
@@ -128,6 +129,51 @@ class Reference:
         f = [np.interp(times, self.t, v) for v in (self.torque, self.theta, self.rate,
                                                     self.root_quantity)]
         return f[0], f[1], f[2], f[3]
+
+
+@dataclass(frozen=True)
+class ReferenceBatch:
+    """Law II references, one rigid profile per member of a batch (e.g. a population of
+    candidate torque shapes ``(alpha, u_max)`` in a search).
+
+    :meth:`at` returns arrays of shape ``(n_times, batch)``, which the batched loop broadcasts
+    against its members exactly as it does a shared reference's ``(n_times,)`` arrays.
+
+    Attributes
+    ----------
+    profiles : tuple of Profile
+        One rigid profile per member.
+    beam_inertia : float
+        ``J_b`` of the rigid root quantity (0 for lumped systems).
+    """
+
+    profiles: tuple[Profile, ...]
+    beam_inertia: float = 0.0
+    name: str = field(default="II", init=False)
+
+    def __post_init__(self) -> None:
+        if not self.profiles:
+            raise ValueError("profiles = (): a reference batch needs at least one profile")
+        object.__setattr__(self, "profiles", tuple(self.profiles))
+
+    def __len__(self) -> int:
+        return len(self.profiles)
+
+    def member(self, i: int) -> Reference:
+        """Member ``i`` as a single :class:`Reference`."""
+        return rigid_reference(self.profiles[i], self.beam_inertia)
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(u_r, theta_r, theta_r', rq_r)``, each of shape ``(len(times), batch)``."""
+        times = np.asarray(times, float)
+        cols = [[], [], [], []]
+        for p in self.profiles:
+            th, rate, acc = p.states(times)
+            for c, v in zip(cols, (p.torque(times), th, rate, self.beam_inertia * np.asarray(acc)),
+                            strict=True):
+                c.append(np.asarray(v, float))
+        out = [np.stack(c, axis=-1) for c in cols]
+        return out[0], out[1], out[2], out[3]
 
 
 def fixed_point_reference(target: float) -> Reference:

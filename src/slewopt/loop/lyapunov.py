@@ -8,6 +8,21 @@ With the a-coefficients implied by the gains (``a2 = a1 g1``, ``a4 = a1 g2``,
 
 and law I makes ``dU/dt = -a4 theta'^2``. Eq 9 holds exactly for the complete discretized model
 (every mode kept), where ``lo S0 - M0`` satisfies the hub equation exactly.
+
+Tracking (Eqs 18-22). With ``x_r`` the open-loop flexible response of the design model to
+``u_ref`` and ``delta = x - x_r``, Eq 18's U is Eq 8's evaluated on ``delta`` with the fixed-point
+term on ``delta theta``. When the design model is the plant, ``delta`` obeys the plant's own
+equations driven by ``u - u_ref``, so Eq 9 applied to ``delta`` gives (derived here, not read off
+the scan)
+
+    dU/dt = delta theta' [a1 (u - u_ref) + a2 delta theta + N (a3 - a1) (rq - rq_r)]   (Eq 19)
+
+with ``rq_r = C_rq x_r + D_rq u_ref``. Eq 20's law makes it ``-a4 delta theta'^2``; law II,
+which tracks the rigid reference instead, leaves (``Delta() = ()_r - ()_ref``)
+
+    dU/dt = -a1 delta theta' [g2 delta theta' + (g1 D theta + g2 D theta' + g3 D rq)]   (Eq 21)
+
+negative wherever ``|delta theta'| > mu`` of Eq 22.
 """
 
 from __future__ import annotations
@@ -16,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slewopt.loop.laws import Gains
+from slewopt.loop.laws import Gains, Reference
 from slewopt.model.modal import ModalModel
 from slewopt.references.profile import Profile
 from slewopt.references.response import open_loop_response, propagate_autonomous
@@ -24,7 +39,10 @@ from slewopt.references.response import open_loop_response, propagate_autonomous
 __all__ = [
     "ContinuousRun",
     "lyapunov_rate_eq9",
+    "lyapunov_rate_eq19",
+    "lyapunov_rate_eq21",
     "lyapunov_u",
+    "lyapunov_u_tracking",
     "mu_history",
     "simulate_law_i_continuous",
 ]
@@ -120,3 +138,98 @@ def mu_history(design: ModalModel, profile: Profile, gains: Gains, beam_inertia:
             if "root_quantity" in design.output_names else 0.0)
     mu = np.abs(gains.g1 * d_th + gains.g2 * d_w + gains.g3 * d_rq) / gains.g2
     return mu, float(np.max(mu))
+
+
+def _hub_rows(modal: ModalModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``theta = c_th x``, ``theta' = c_w x``, ``rq = c_rq x + d_rq u`` (zero without the
+    output)."""
+    k = modal.n_modes
+    a = modal.Phi.T @ modal.model.slewed
+    z = np.zeros(k)
+    if "root_quantity" in modal.output_names:
+        i = modal.output_index("root_quantity")
+        c_rq, d_rq = np.asarray(modal.C[i], float), float(modal.D[i, 0])
+    else:
+        c_rq, d_rq = np.zeros(modal.n_states), 0.0
+    return np.concatenate([a, z]), np.concatenate([z, a]), c_rq, d_rq
+
+
+def lyapunov_u_tracking(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.ndarray, *,
+                        a1: float = 1.0) -> np.ndarray:
+    """U of Eq 18 along plant states ``x`` and reference states ``x_r`` (last axis).
+
+    Eq 8's U on the error ``delta = x - x_r``: ``a1 T_hub(delta) + a2 delta theta^2 / 2
+    + a3 (T_beams + T_tips + V_strain)(delta)``, with the a-coefficients of the gains.
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The plant (``x_r`` must be a state of the same model: the design model is the plant).
+    gains : Gains
+        Gains whose weights (:meth:`Gains.lyapunov_weights`) define U.
+    x, x_r : ndarray
+        Modal states, broadcastable against each other.
+    a1 : float
+        Scale of U (> 0).
+
+    Returns
+    -------
+    ndarray
+        U, shaped like the leading axes of ``x - x_r``.
+    """
+    if not a1 > 0:
+        raise ValueError(f"a1 = {a1!r}: must be > 0")
+    delta = np.asarray(x, float) - np.asarray(x_r, float)
+    return lyapunov_u(modal, gains, delta, 0.0, a1=a1)
+
+
+def lyapunov_rate_eq19(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.ndarray,
+                       u: np.ndarray, u_ref: np.ndarray, *, a1: float = 1.0) -> np.ndarray:
+    """dU/dt of Eq 19 for any torque ``u`` (the reference ``x_r`` driven by ``u_ref``).
+
+    ``delta theta' [a1 (u - u_ref) + a2 delta theta + N (a3 - a1) (rq - rq_r)]`` with
+    ``rq = C x + D u`` and ``rq_r = C x_r + D u_ref``; exact for the complete discretized model
+    when ``x_r`` is the plant's own response to ``u_ref``.
+    """
+    c_th, c_w, c_rq, d_rq = _hub_rows(modal)
+    delta = np.asarray(x, float) - np.asarray(x_r, float)
+    du = np.asarray(u, float) - np.asarray(u_ref, float)
+    a1, a2, a3, _ = _weights(gains, modal.model.n_beams, a1)
+    d_rq_total = delta @ c_rq + d_rq * du
+    return (delta @ c_w) * (a1 * du + a2 * (delta @ c_th)
+                            + modal.model.n_beams * (a3 - a1) * d_rq_total)
+
+
+def lyapunov_rate_eq21(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.ndarray,
+                       reference: Reference, t: np.ndarray, *, a1: float = 1.0) -> np.ndarray:
+    """dU/dt of Eq 21 along an unsaturated law II run.
+
+    ``-a1 delta theta' [g2 delta theta' + g1 D theta + g2 D theta' + g3 D rq]`` with
+    ``D() = ()_r - ()_ref``: the flexible response ``x_r`` (to the law II reference torque)
+    minus the rigid reference of ``reference`` at times ``t``.
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The plant, also the design model of ``x_r``.
+    gains : Gains
+        Law II's gains.
+    x, x_r : ndarray, shape (n_t, n_states)
+        Plant and reference states at ``t``.
+    reference : Reference
+        Law II's rigid reference (``u_ref``, ``theta_ref``, ``theta_ref'``, ``rq_ref``).
+    t : ndarray, shape (n_t,)
+        Times [s].
+    a1 : float
+        Scale of U.
+    """
+    c_th, c_w, c_rq, d_rq = _hub_rows(modal)
+    x, x_r = np.asarray(x, float), np.asarray(x_r, float)
+    u_ref, th_ref, w_ref, rq_ref = (np.asarray(v, float) for v in reference.at(
+        np.asarray(t, float)))
+    d_th = x_r @ c_th - th_ref
+    d_w = x_r @ c_w - w_ref
+    d_rq = x_r @ c_rq + d_rq * u_ref - rq_ref
+    dw = (x - x_r) @ c_w
+    g1, g2, g3 = gains.g1, gains.g2, gains.g3
+    return -a1 * dw * (g2 * dw + g1 * d_th + g2 * d_w + g3 * d_rq)

@@ -26,6 +26,7 @@ __all__ = [
     "modal_analysis",
     "scale_frequencies",
     "truncate",
+    "with_damping",
 ]
 
 
@@ -248,6 +249,15 @@ def scale_frequencies(modal: ModalModel, factor: float) -> ModalModel:
         raise ValueError(f"factor = {factor!r}: must be a finite number > 0")
     omega = modal.omega * factor
     return _assemble(modal.model, omega, np.array(modal.Phi), np.array(modal.zeta))
+
+
+def with_damping(modal: ModalModel, damping_ratio: float) -> ModalModel:
+    """The same modal model with every flexible mode damped by ``damping_ratio`` (rigid: 0)."""
+    if not (np.isfinite(damping_ratio) and 0 <= damping_ratio < 1):
+        raise ValueError(f"damping_ratio = {damping_ratio!r}: must be a finite number in [0, 1)")
+    zeta = np.full(modal.omega.size, float(damping_ratio))
+    zeta[0] = 0.0
+    return _assemble(modal.model, np.array(modal.omega), np.array(modal.Phi), zeta)
 
 
 def _assemble(model: Model, omega: np.ndarray, Phi: np.ndarray, zeta: np.ndarray) -> ModalModel:

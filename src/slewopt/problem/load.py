@@ -49,6 +49,14 @@ A hub-beams problem (Junkins, Rahman & Bang 1991)::
     hub_inertia = 0.2
     friction = 0.3
 
+    [tuning]                          # optional: defaults of `slewopt tune` (flags override)
+    objective = "settling_time"       # one of spec.TUNING_OBJECTIVES
+    max_overshoot = "3 deg"           # >= 0 (a length for translation problems)
+    max_settling = "8 s"              # > 0
+    max_saturation = "1 s"            # >= 0
+    max_mu = "10 deg/s"               # >= 0, law II's bound of Eq 22 (a velocity for translation)
+    min_stability_margin = 1e-3       # in [0, 1), 1 - spectral radius of the sampled loop
+
     [experiment]                      # optional; every key optional (defaults: spec.Experiment)
     sample_rate = "75 Hz"             # > 0
     encoder_resolution = "0.01 deg"   # >= 0
@@ -61,6 +69,8 @@ A hub-beams problem (Junkins, Rahman & Bang 1991)::
     friction_viscous = "0.001 ozf*in*s/rad"  # >= 0
     disturbance_sigma = "5 ozf*in"    # >= 0
     duration = "20 s"                 # > 0
+    damping_ratio = 0.05              # modal damping of the hardware in realistic runs,
+                                      # 0 <= z < 1 (default: the structure's damping_ratio)
 
 A lumped problem replaces ``[hub]``, ``[beams]`` and ``[check]`` by ``[lumped]`` (and takes its
 ``damping_ratio`` there)::
@@ -101,6 +111,7 @@ import numpy as np
 
 from slewopt.problem.errors import ProblemError
 from slewopt.problem.spec import (
+    TUNING_OBJECTIVES,
     BeamSpec,
     DesignModel,
     DisplayUnits,
@@ -109,6 +120,7 @@ from slewopt.problem.spec import (
     LumpedStructure,
     Maneuver,
     Problem,
+    Tuning,
     Uncertainty,
 )
 from slewopt.problem.units import DIMENSIONS, parse_quantity, split_quantity, to_display
@@ -120,7 +132,7 @@ KINDS = ("hub-beams", "lumped")
 COORDINATES = ("translation", "rotation")
 _TOP = tuple(
     "name kind description damping_ratio hub beams check maneuver design experiment lumped "
-    "uncertainty".split()
+    "uncertainty tuning".split()
 )
 _NOT_FOR = {"hub-beams": ("lumped",), "lumped": ("hub", "beams", "check", "damping_ratio")}
 _BEAMS = tuple(
@@ -392,12 +404,14 @@ def _maneuver(top: _Table, coordinate: str) -> Maneuver:
 
 
 def _experiment(top: _Table, coordinate: str) -> Experiment:
-    t = top.table("experiment", tuple(_EXPERIMENT), required=False)
+    t = top.table("experiment", (*_EXPERIMENT, "damping_ratio"), required=False)
     defaults = Experiment()
-    values: dict[str, float] = {}
+    values: dict[str, Any] = {}
     for key, (rot, trans, rule) in _EXPERIMENT.items():
         value = t.quantity(key, rot if coordinate == "rotation" else trans, rule, False)
         values[key] = getattr(defaults, key) if value is None else value
+    values["damping_ratio"] = (t.number("damping_ratio", 0.0, 0.0, 1.0, lo_open=False)
+                               if "damping_ratio" in t.data else None)
     for cutoff, rate in _NYQUIST:
         if values[cutoff] >= values[rate] / 2.0:
             unit = t.units.get(f"experiment.{cutoff}", "Hz")
@@ -409,6 +423,26 @@ def _experiment(top: _Table, coordinate: str) -> Experiment:
                 f"({rate} = {t.data.get(rate, f'{values[rate]:g} Hz (default)')!r})",
             )
     return Experiment(**values)
+
+
+_TUNING = {  # key -> (dimension for rotation, for translation, rule)
+    "max_overshoot": ("angle", "length", ">=0"),
+    "max_settling": ("time", "time", ">0"),
+    "max_saturation": ("time", "time", ">=0"),
+    "max_mu": ("angular_rate", "velocity", ">=0"),
+}
+
+
+def _tuning(top: _Table, coordinate: str) -> Tuning:
+    t = top.table("tuning", ("objective", "min_stability_margin", *_TUNING), required=False)
+    values: dict[str, Any] = {}
+    if "objective" in t.data:
+        values["objective"] = t.string("objective", TUNING_OBJECTIVES)
+    for key, (rot, trans, rule) in _TUNING.items():
+        values[key] = t.quantity(key, rot if coordinate == "rotation" else trans, rule, False)
+    values["min_stability_margin"] = t.number("min_stability_margin", 1e-3, 0.0, 1.0,
+                                              lo_open=False)
+    return Tuning(**values)
 
 
 def _check(top: _Table, structure: HubBeamStructure) -> None:
@@ -474,6 +508,7 @@ def _parse(data: Any, source: str | Path | None) -> Problem:
     experiment = _experiment(top, coordinate)
     unc = top.table("uncertainty", _UNCERTAINTY, required=False)
     uncertainty = Uncertainty(**{k: unc.number(k, 0.0, 0.0, 1.0, False) for k in _UNCERTAINTY})
+    tuning = _tuning(top, coordinate)
     if isinstance(structure, HubBeamStructure):
         _check(top, structure)
     return Problem(
@@ -486,6 +521,7 @@ def _parse(data: Any, source: str | Path | None) -> Problem:
         units=_display_units(units, coordinate),
         source=None if source is None else Path(source),
         uncertainty=uncertainty,
+        tuning=tuning,
     )
 
 

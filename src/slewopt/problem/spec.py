@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "TUNING_OBJECTIVES",
     "BeamSpec",
     "DesignModel",
     "DisplayUnits",
@@ -22,6 +23,7 @@ __all__ = [
     "LumpedStructure",
     "Maneuver",
     "Problem",
+    "Tuning",
     "Uncertainty",
 ]
 
@@ -215,7 +217,9 @@ class Experiment:
     """Settings of the experiment's digital loop and disturbances (closed-loop work).
 
     All rates in Hz, angles in rad, torques in N m, forces in N. A zero noise or resolution
-    means an ideal sensor; zero friction means a frictionless bearing.
+    means an ideal sensor; zero friction means a frictionless bearing. ``damping_ratio`` is the
+    modal damping of the real structure in realistic closed-loop runs (``None``: the structure's
+    own ``damping_ratio``); the paper's model (Eqs 5) is undamped, the hardware is not.
     """
 
     sample_rate: float = 75.0
@@ -229,6 +233,43 @@ class Experiment:
     friction_viscous: float = 0.0
     disturbance_sigma: float = 0.0
     duration: float = 20.0
+    damping_ratio: float | None = None
+
+
+#: Objective names a ``[tuning]`` table may give (the gain search defines each one).
+TUNING_OBJECTIVES = ("settling_time", "overshoot", "itae", "ise", "residual_energy",
+                     "peak_root_moment", "peak_torque", "saturation_time", "maneuver_time",
+                     "mu_max", "robust_settling_time", "robust_overshoot")
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """Default objective and constraints of a gain search (SI; ``None``: no constraint).
+
+    The command line overrides each of them.
+
+    Attributes
+    ----------
+    objective : str
+        One of :data:`TUNING_OBJECTIVES`.
+    max_overshoot : float or None
+        [rad] (or [m] for translation).
+    max_settling : float or None
+        [s].
+    max_saturation : float or None
+        Time at the torque limit [s].
+    max_mu : float or None
+        Bound on ``max mu`` of Eq 22 along law II's reference [rad/s] (or [m/s]).
+    min_stability_margin : float
+        Required ``1 - spectral radius`` of the sampled loop.
+    """
+
+    objective: str = "settling_time"
+    max_overshoot: float | None = None
+    max_settling: float | None = None
+    max_saturation: float | None = None
+    max_mu: float | None = None
+    min_stability_margin: float = 1e-3
 
 
 @dataclass(frozen=True)
@@ -289,6 +330,8 @@ class Problem:
         The file it was loaded from.
     uncertainty : Uncertainty
         Plant-error ranges for Monte Carlo validation.
+    tuning : Tuning
+        Default objective and constraints of the gain search.
     """
 
     name: str
@@ -300,6 +343,7 @@ class Problem:
     units: DisplayUnits = field(default_factory=DisplayUnits)
     source: Path | None = None
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    tuning: Tuning = field(default_factory=Tuning)
 
     @property
     def design_inertia(self) -> float:

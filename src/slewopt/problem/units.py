@@ -75,6 +75,8 @@ DIMENSIONS: dict[str, Dimension] = {
     "frequency": Dimension("Hz", "a frequency", "75 Hz"),
     "time": Dimension("s", "a time", "20 s"),
     "angle": Dimension("rad", "an angle", "40 deg", (1,)),
+    "angular_rate": Dimension("rad/s", "an angular rate (angle/time)", "5 deg/s", (1,)),
+    "velocity": Dimension("m/s", "a velocity (length/time)", "0.1 m/s"),
     "rotational_damping": Dimension(
         "N*m*s/rad", "a rotational damping (torque*time/angle)", "0.001 ozf*in*s/rad", (0, -1)
     ),
