@@ -1,11 +1,14 @@
-"""``slewopt surfaces PROBLEM``: the paper's Figs 5 and 6 over (alpha, u_max)."""
+"""``slewopt surfaces PROBLEM``: the paper's Figs 5, 6 (and 7, with ``--mu-gains``) over
+(alpha, u_max)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from slewopt.cli.common import add_problem_argument, dumps, load
+from slewopt.design.sweeps import mu_surface
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.problem.spec import HubBeamStructure
 from slewopt.problem.units import to_display
 from slewopt.references.response import final_states
 from slewopt.references.surfaces import profile_surfaces
@@ -30,6 +33,12 @@ def register(sub) -> None:
     p.add_argument("--family", choices=sorted(FAMILIES), default="torque-shaped")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save Figs 5 and 6 (PNG, PDF, SVG)")
+    p.add_argument("--mu-gains", metavar="G1,G2,G3", default=None,
+                   help="also compute Fig 7, max mu of Eq 22 along each reference, for these "
+                   "law II gains (problem units, g2 > 0), e.g. 3000,800,0")
+    p.add_argument("--mu-rate", type=float, default=1000.0, metavar="HZ",
+                   help="samples per second along each reference for Fig 7 (1000)")
+    p.add_argument("--plot-mu", metavar="FILE", help="save Fig 7 (needs --mu-gains)")
     p.set_defaults(run=run)
 
 
@@ -43,6 +52,8 @@ def run(args) -> int:
     lo, hi = args.umax_range
     if not 0 < lo < hi:
         raise ValueError(f"--umax-range = {lo} {hi}: need 0 < LO < HI")
+    if args.plot_mu and not args.mu_gains:
+        raise ValueError("--plot-mu: needs --mu-gains (Fig 7 depends on the gains)")
     m = problem.maneuver
     modal = truncate(build_model(problem, args.elements), args.modes)
     inertia = problem.design_inertia
@@ -64,6 +75,19 @@ def run(args) -> int:
     if args.plot:
         surf.plot(args.plot, torque_unit=un.torque, torque_scale=to_display(1.0, un.torque),
                   energy_unit=e_unit, energy_scale=e_scale)
+    mu = None
+    if args.mu_gains:
+        from slewopt.cli.simulate import parse_gains
+
+        g = np.array(parse_gains(args.mu_gains, "II", un.torque))
+        if not g[1] > 0:
+            raise ValueError(f"--mu-gains = {args.mu_gains!r}: g2 must be > 0 (Eq 22)")
+        s = problem.structure
+        jb = s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
+        mu = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start), alpha,
+                        u_max, g, jb, rate=args.mu_rate)
+        if args.plot_mu:
+            mu.plot(args.plot_mu, torque_unit=un.torque, torque_scale=to_display(1.0, un.torque))
     summary = {
         "problem": problem.name, "family": args.family, "n_flexible": args.modes,
         "alpha": alpha, "u_max": u_max * to_display(1.0, un.torque),
@@ -72,6 +96,9 @@ def run(args) -> int:
         "ratio_alpha0_over_alpha01": float(e0 / e1),
         "ratio_alpha0_over_alpha01_along_umax": ratios,
     }
+    if mu is not None:
+        summary["mu_max_deg_s"] = np.degrees(mu.mu_max)
+        summary["mu_gains"] = [float(v) for v in args.mu_gains.split(",")]
     if args.json:
         print(dumps(summary))
         return 0
@@ -87,4 +114,11 @@ def run(args) -> int:
     q = np.percentile(ratios, [10, 50, 90])
     print(f"  E(alpha = 0) / E(alpha = 0.1) along the u_max axis: median {q[1]:.3g}, "
           f"10-90 % range {q[0]:.3g} to {q[2]:.3g}")
+    if mu is not None:
+        md = np.degrees(mu.mu_max)
+        j = int(np.argmin(np.abs(u_max - m.torque_limit)))
+        col = md[:, j]
+        print(f"  Fig 7, gains {args.mu_gains}: max mu from {md.min():.3g} to {md.max():.3g} "
+              f"deg/s; at u_max = {u_max[j] * e_scale:.4g} {un.torque}: {col[0]:.3g} deg/s at "
+              f"alpha = 0, {col[-1]:.3g} at alpha = {alpha[-1]:g}")
     return 0

@@ -8,15 +8,17 @@ from matplotlib.figure import Figure
 
 from slewopt._io import atomic_write
 
-__all__ = ["plot_search"]
+__all__ = ["plot_mu_surface", "plot_search"]
 
 
 def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
                 gain_unit: str = "N*m") -> Figure:
     """Every evaluated (g1, g2) coloured by the objective (infeasible ones hollow), the stable
     region's edges, the winner; and histograms of the validation metrics."""
-    fig = Figure(figsize=(17, 5), layout="constrained")
-    ax, ax_p, ax_o, ax_s = fig.subplots(1, 4)
+    robust = "robust_settling_time" in result.evaluated_metrics
+    fig = Figure(figsize=(21 if robust else 17, 5), layout="constrained")
+    axes = fig.subplots(1, 5 if robust else 4)
+    ax, ax_p, ax_o, ax_s = axes[:4]
     g = result.evaluated * np.array([gain_scale, gain_scale, 1.0])
     f = np.asarray(result.evaluated_objective, float)
     ok = np.asarray(result.evaluated_violation) <= 0
@@ -45,6 +47,18 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         ax_p.set(xlabel="settling time [s]", ylabel="residual vibration energy [J]",
                  title="Maneuver time against residual vibration")
         ax_p.legend(fontsize=8)
+    if robust:
+        ax_r = axes[4]
+        t_s = result.evaluated_metrics["settling_time"]
+        t_r = result.evaluated_metrics["robust_settling_time"]
+        ax_r.scatter(t_s[ok], t_r[ok], s=10, color="0.6", label="feasible points")
+        front = result.pareto("settling_time", "robust_settling_time")
+        if front.size:
+            ax_r.plot(t_s[front], t_r[front], "o-", color="C3", ms=5, label="Pareto front")
+        ax_r.set(xlabel="nominal settling time [s]", ylabel="worst-corner settling time [s]",
+                 title="Maneuver time against robustness")
+        ax_r.legend(fontsize=8)
+        ax_r.grid(True, alpha=0.3)
     if validation is not None:
         ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
         ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
@@ -55,6 +69,27 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
                  title=f"not settled in the run: {int(np.sum(~np.isfinite(st)))}")
     for a in (ax, ax_p, ax_o, ax_s):
         a.grid(True, alpha=0.3)
+    if path is not None:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
+                                                   format=str(path).rsplit(".", 1)[-1]))
+    return fig
+
+
+def plot_mu_surface(surface, path=None, *, torque_unit: str = "N*m",
+                    torque_scale: float = 1.0) -> Figure:
+    """Fig 7: ``max_t mu(t)`` of Eq 22 over (alpha, u_max), deg/s on a log colour scale."""
+    fig = Figure(figsize=(6.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    U, A = np.meshgrid(surface.u_max * torque_scale, surface.alpha)
+    mu = np.degrees(np.asarray(surface.mu_max, float))
+    pos = mu[np.isfinite(mu) & (mu > 0)]
+    norm = LogNorm(vmin=pos.min(), vmax=pos.max()) if pos.size and pos.max() > pos.min() else None
+    c = ax.pcolormesh(U, A, mu, norm=norm, cmap="cividis", shading="auto")
+    fig.colorbar(c, ax=ax, label="max mu [deg/s] (log)")
+    g = surface.gains
+    ax.set(xlabel=f"u_max [{torque_unit}]", ylabel="alpha = dt / t_f",
+           title=f"Fig 7: tracking bound of Eq 22, g = {g[0] * torque_scale:.4g}, "
+                 f"{g[1] * torque_scale:.4g}, {g[2]:.3g}; rigid + {surface.n_flexible} modes")
     if path is not None:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
                                                    format=str(path).rsplit(".", 1)[-1]))

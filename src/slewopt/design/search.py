@@ -4,8 +4,15 @@ The design space is a box of gains strictly inside the stable region of Eq 11
 (``g1 >= 0, g2 >= 0, g3 > -4``, kept ``margin`` away from the open edge), so no evaluation ever
 leaves it. Candidates are evaluated a population at a time with
 :func:`~slewopt.loop.simulate.simulate_loop`; constraints (overshoot, settling, saturation, the
-sampled loop's spectral radius) enter as penalties during the search and are reported exactly
-for the winner. The search is scipy's differential evolution, deterministic for a seed.
+sampled loop's spectral radius, the tracking bound mu of Eq 22) enter as penalties during the
+search and are reported exactly for the winner. The search is scipy's differential evolution,
+deterministic for a seed.
+
+For law II the torque shape of the reference, ``alpha`` and ``u_max`` of Eqs 12-16, can be
+searched with the gains (:class:`ShapeFamily`): each candidate then flies its own reference. A
+candidate can also be flown on a few perturbed plants at once (``TuningCase.robust_plants``):
+the worst case over them is a robustness metric, an objective and (``Constraints.worst_case``)
+what the constraints are checked on.
 """
 
 from __future__ import annotations
@@ -17,19 +24,24 @@ import numpy as np
 import scipy.optimize
 
 from slewopt.design.sampled import sampled_loop_stability
-from slewopt.loop.laws import G3_LIMIT
+from slewopt.design.sweeps import tracking_deltas
+from slewopt.loop.laws import G3_LIMIT, Reference, ReferenceBatch
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import LoopConfig, SimulationHistory, simulate_loop
 from slewopt.model.modal import ModalModel
+from slewopt.references.torque_shaped import TorqueShapedProfile
 
 __all__ = [
     "OBJECTIVES",
     "Constraints",
     "GainBox",
     "SearchResult",
+    "ShapeFamily",
     "TuningCase",
+    "evaluate",
     "evaluate_fixed",
+    "mu_max",
     "tune_gains",
 ]
 
@@ -47,12 +59,19 @@ class GainBox:
         choice, because the gauges are noisy).
     margin : float
         Distance kept from the open edge ``g3 = -4``.
+    alpha : tuple of float or None
+        ``(low, high)`` of law II's shaping parameter, ``0 <= low < high < 1/4``; ``None`` keeps
+        the case's reference.
+    u_ref : tuple of float or None
+        ``(low, high)`` of law II's reference torque ``u_max`` [SI], ``0 < low < high``.
     """
 
     g1: tuple[float, float]
     g2: tuple[float, float]
     g3: tuple[float, float] | None = None
     margin: float = 0.5
+    alpha: tuple[float, float] | None = None
+    u_ref: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("g1", "g2"):
@@ -67,18 +86,45 @@ class GainBox:
             if not (lo >= G3_LIMIT + self.margin and lo < hi and np.isfinite(hi)):
                 raise ValueError(f"g3 bounds = {(lo, hi)!r}: need -4 + margin "
                                  f"({G3_LIMIT + self.margin:g}) <= low < high < inf")
+        if self.alpha is not None:
+            lo, hi = self.alpha
+            if not 0 <= lo < hi < 0.25:
+                raise ValueError(f"alpha bounds = {(lo, hi)!r}: need 0 <= low < high < 0.25 "
+                                 "(Eq 13: the blends must not overlap)")
+        if self.u_ref is not None:
+            lo, hi = self.u_ref
+            if not (0 < lo < hi and np.isfinite(hi)):
+                raise ValueError(f"u_ref bounds = {(lo, hi)!r}: need 0 < low < high < inf")
+
+    @property
+    def searches_shape(self) -> bool:
+        """True if the reference's ``alpha`` or ``u_max`` is searched."""
+        return self.alpha is not None or self.u_ref is not None
 
     @property
     def bounds(self) -> list[tuple[float, float]]:
-        """Bounds of the free gains, in order."""
+        """Bounds of the free parameters, in order: g1, g2, [g3], [alpha], [u_ref]."""
         b = [self.g1, self.g2]
-        return b + ([self.g3] if self.g3 is not None else [])
+        return b + [v for v in (self.g3, self.alpha, self.u_ref) if v is not None]
 
     def gains(self, z: np.ndarray) -> np.ndarray:
-        """Full ``[g1, g2, g3]`` rows from search vectors ``z`` (shape (n, 2) or (n, 3))."""
+        """Full ``[g1, g2, g3]`` rows from search vectors ``z`` (shape (n, len(bounds)))."""
         z = np.atleast_2d(z)
         g3 = z[:, 2] if self.g3 is not None else np.zeros(z.shape[0])
         return np.column_stack([z[:, 0], z[:, 1], g3])
+
+    def shape(self, z: np.ndarray, alpha: float, u_ref: float) -> np.ndarray:
+        """``[alpha, u_ref]`` rows from search vectors ``z``; the given values where fixed."""
+        z = np.atleast_2d(z)
+        j = 3 if self.g3 is not None else 2
+        a = np.full(z.shape[0], float(alpha))
+        u = np.full(z.shape[0], float(u_ref))
+        if self.alpha is not None:
+            a = z[:, j]
+            j += 1
+        if self.u_ref is not None:
+            u = z[:, j]
+        return np.column_stack([a, u])
 
     def contains(self, gains: np.ndarray) -> np.ndarray:
         """Rows of ``gains`` inside the box (and so inside the stable region)."""
@@ -106,28 +152,51 @@ class Constraints:
         Time at the torque limit [s].
     min_stability_margin : float or None
         Required ``1 - spectral radius`` of the linear sampled loop.
+    max_mu : float or None
+        Largest allowed ``max_t mu(t)`` of Eq 22 along law II's reference [rad/s] (the
+        half-width of the region near the reference where the Lyapunov argument is silent).
+    worst_case : bool
+        Check overshoot and settling on the worst case over the case's robustness plants
+        (``robust_overshoot``, ``robust_settling_time``) instead of the nominal plant.
     """
 
     max_overshoot: float | None = None
     max_settling: float | None = None
     max_saturation: float | None = None
     min_stability_margin: float | None = None
+    max_mu: float | None = None
+    worst_case: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("max_overshoot", "max_settling", "max_saturation", "min_stability_margin",
+                     "max_mu"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} = {v!r}: must be a finite number >= 0 (or None)")
 
     def violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Relative violation (> 0 violated) of each active constraint, per candidate."""
         out: dict[str, np.ndarray] = {}
+        robust = self.worst_case and "robust_settling_time" in metrics
+        over = metrics["robust_overshoot" if robust else "overshoot"]
+        settle = metrics["robust_settling_time" if robust else "settling_time"]
         if self.max_overshoot is not None:
-            out["overshoot"] = (metrics["overshoot"] - self.max_overshoot) / max(
-                self.max_overshoot, 1e-12)
+            out["overshoot"] = (over - self.max_overshoot) / max(self.max_overshoot, 1e-12)
         if self.max_settling is not None:
-            s = np.where(np.isfinite(metrics["settling_time"]), metrics["settling_time"], 1e6)
-            out["settling"] = (s - self.max_settling) / self.max_settling
+            s = np.where(np.isfinite(settle), settle, 1e6)
+            out["settling"] = (s - self.max_settling) / max(self.max_settling, 1e-12)
         if self.max_saturation is not None:
             out["saturation"] = (metrics["saturation_time"] - self.max_saturation) / max(
                 self.max_saturation, 1e-3)
         if self.min_stability_margin is not None:
             out["sampled stability"] = (self.min_stability_margin - metrics["stability_margin"]
-                                        ) / self.min_stability_margin
+                                        ) / max(self.min_stability_margin, 1e-12)
+        if self.max_mu is not None:
+            if "mu_max" not in metrics:
+                raise ValueError("max_mu: mu of Eq 22 needs law II's reference (a ShapeFamily "
+                                 "in the TuningCase)")
+            mu = np.where(np.isfinite(metrics["mu_max"]), metrics["mu_max"], 1e6)
+            out["mu"] = (mu - self.max_mu) / max(self.max_mu, 1e-12)
         return out
 
 
@@ -148,37 +217,164 @@ OBJECTIVES: dict[str, str] = {
     "peak_root_moment": "largest |M0| [N m]",
     "peak_torque": "largest |u| [N m]",
     "saturation_time": "time at the torque limit [s]",
+    "maneuver_time": "t_f of law II's torque-shaped reference (Eq 16) [s]",
+    "mu_max": "largest mu(t) of Eq 22 along law II's reference [rad/s]",
+    "robust_settling_time": "worst settling time over the nominal and robustness plants [s]",
+    "robust_overshoot": "worst overshoot over the nominal and robustness plants [rad]",
 }
+_NEEDS_SHAPE = ("maneuver_time", "mu_max")
+_NEEDS_ROBUST = ("robust_settling_time", "robust_overshoot")
+
+
+@dataclass(frozen=True)
+class ShapeFamily:
+    """Law II's torque-shaped rigid references (Eqs 12-16) for one slew, any ``(alpha, u_max)``.
+
+    Attributes
+    ----------
+    angle : float
+        Slew [rad].
+    inertia : float
+        Design inertia the references are made with [SI].
+    start : float
+        Initial angle [rad].
+    beam_inertia : float
+        ``J_b`` of the rigid root quantity (0 for lumped systems).
+    alpha, u_ref : float
+        The nominal shape (used where the search keeps it fixed).
+    mu_rate : float
+        Sampling rate of mu(t) on ``[0, t_f]`` [Hz].
+    """
+
+    angle: float
+    inertia: float
+    start: float = 0.0
+    beam_inertia: float = 0.0
+    alpha: float = 0.2
+    u_ref: float = 1.0
+    mu_rate: float = 2000.0
+
+    def profile(self, alpha: float, u_ref: float) -> TorqueShapedProfile:
+        """The rigid profile of one shape."""
+        return TorqueShapedProfile(self.angle, float(u_ref), self.inertia, float(alpha),
+                                   self.start)
+
+    def references(self, shapes: np.ndarray) -> ReferenceBatch:
+        """One reference per row ``[alpha, u_ref]``."""
+        return ReferenceBatch(tuple(self.profile(a, u) for a, u in np.atleast_2d(shapes)),
+                              self.beam_inertia)
+
+    def deltas(self, modal: ModalModel, alpha: float, u_ref: float) -> np.ndarray:
+        """``Delta = ()_r - ()_ref`` of Eq 21 on ``[0, t_f]`` sampled at ``mu_rate``: rows
+        angle, rate, root quantity (:func:`~slewopt.design.sweeps.tracking_deltas`)."""
+        prof = self.profile(alpha, u_ref)
+        t = np.linspace(0.0, prof.tf, max(int(np.ceil(prof.tf * self.mu_rate)), 2) + 1)
+        return tracking_deltas(modal, prof, self.beam_inertia, t)
+
+
+def mu_max(deltas: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """``max_t mu(t)`` of Eq 22 for gain rows (inf where ``g2 = 0``)."""
+    g = np.atleast_2d(gains)
+    num = np.max(np.abs(g @ deltas), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(g[:, 1] > 0, num / np.where(g[:, 1] > 0, g[:, 1], 1.0), np.inf)
 
 
 @dataclass(frozen=True)
 class TuningCase:
-    """What a candidate is flown on: plant, loop, reference, initial state, slew."""
+    """What a candidate is flown on.
+
+    Attributes
+    ----------
+    plant : FrictionPlant
+        The nominal plant.
+    config : LoopConfig
+        The loop (realistic or ideal).
+    reference : Reference
+        The reference flown when the shape is not searched.
+    x0 : ndarray
+        Initial modal state of the nominal plant.
+    start, target : float
+        The slew [rad].
+    shape : ShapeFamily or None
+        Law II's reference family (needed to search ``alpha``/``u_max`` and for mu of Eq 22).
+    robust_plants : tuple of FrictionPlant
+        Perturbed plants every candidate is also flown on (empty: nominal only).
+    """
 
     plant: FrictionPlant
     config: LoopConfig
-    reference: object
+    reference: Reference | ReferenceBatch
     x0: np.ndarray
     start: float
     target: float
+    shape: ShapeFamily | None = None
+    robust_plants: tuple[FrictionPlant, ...] = ()
+
+    def available(self) -> tuple[str, ...]:
+        """The objectives this case can evaluate."""
+        return tuple(k for k in OBJECTIVES
+                     if not (k in _NEEDS_SHAPE and self.shape is None)
+                     and not (k in _NEEDS_ROBUST and not self.robust_plants))
 
 
-def evaluate(case: TuningCase, gains: np.ndarray) -> dict[str, np.ndarray]:
-    """Every metric and objective of a batch of gain rows (shape (n, 3))."""
-    h = simulate_loop(case.plant, case.reference, gains, case.x0, case.config,
-                      store_outputs=False)
-    modal: ModalModel = case.plant.modal
-    m = slew_metrics(h, modal, case.start, case.target, u_max=case.config.u_max)
+def _metrics(case: TuningCase, plants: list[FrictionPlant] | FrictionPlant, reference,
+             gains: np.ndarray, x0: np.ndarray):
+    h = simulate_loop(plants, reference, gains, x0, case.config, store_outputs=False)
+    m = slew_metrics(h, case.plant.modal, case.start, case.target, u_max=case.config.u_max)
     settle = np.where(np.isfinite(m.settling_time), m.settling_time, case.config.duration)
+    return h, m, settle
+
+
+def evaluate(case: TuningCase, gains: np.ndarray,
+             shapes: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Every metric and objective of a batch of gain rows (shape (n, 3)), each with its own
+    reference shape ``[alpha, u_ref]`` if ``shapes`` is given (law II)."""
+    gains = np.atleast_2d(gains)
+    n = gains.shape[0]
+    if shapes is not None:
+        if case.shape is None:
+            raise ValueError("shapes given but the case has no ShapeFamily (law II only)")
+        shapes = np.atleast_2d(shapes)
+        reference = case.shape.references(shapes)
+    else:
+        reference = case.reference
+    modal: ModalModel = case.plant.modal
+    h, m, settle = _metrics(case, case.plant, reference, gains, case.x0)
     stab = np.array([sampled_loop_stability(modal, g, case.config.sample_rate,
                                             case.config.sensors.rate).margin for g in gains])
-    return {
+    out = {
         "overshoot": m.overshoot, "settling_time": settle, "residual_energy": m.residual_energy,
         "peak_root_moment": m.peak_root_moment, "peak_torque": m.peak_torque,
         "saturation_time": m.saturation_time, "itae": _itae(h, case.target),
         "ise": _ise(h, case.target), "residual_angle": m.residual_angle,
         "stability_margin": stab,
     }
+    if case.shape is not None:
+        sh = shapes if shapes is not None else np.tile([case.shape.alpha, case.shape.u_ref],
+                                                       (n, 1))
+        out["alpha"], out["u_ref"] = sh[:, 0].copy(), sh[:, 1].copy()
+        out["maneuver_time"] = np.array([case.shape.profile(a, u).tf for a, u in sh])
+        mu = np.empty(n)
+        cache: dict[tuple[float, float], np.ndarray] = {}
+        for i, (a, u) in enumerate(sh):
+            key = (float(a), float(u))
+            if key not in cache:
+                cache[key] = case.shape.deltas(modal, a, u)
+            mu[i] = mu_max(cache[key], gains[i])[0]
+        out["mu_max"] = mu
+    if case.robust_plants:
+        k = len(case.robust_plants)
+        plants = [p for _ in range(n) for p in case.robust_plants]
+        x0 = np.array([p.modal.rest_state(case.start) for p in plants])
+        g_rep = np.repeat(gains, k, axis=0)
+        ref_rep = (ReferenceBatch(tuple(pr for pr in reference.profiles for _ in range(k)),
+                                  reference.beam_inertia)
+                   if isinstance(reference, ReferenceBatch) else reference)
+        _, mr, settle_r = _metrics(case, plants, ref_rep, g_rep, x0)
+        out["robust_settling_time"] = np.maximum(settle, settle_r.reshape(n, k).max(axis=1))
+        out["robust_overshoot"] = np.maximum(m.overshoot, mr.overshoot.reshape(n, k).max(axis=1))
+    return out
 
 
 @dataclass(frozen=True)
@@ -210,6 +406,12 @@ class SearchResult:
         Number of simulations.
     seconds : float
         Wall time.
+    options : dict
+        The search's settings.
+    evaluated_metrics : dict of str to ndarray
+        Every metric of every evaluated point (with ``alpha`` and ``u_ref`` for law II).
+    shape : ndarray or None
+        The winner's ``[alpha, u_ref]`` (law II), searched or as given.
     """
 
     gains: np.ndarray
@@ -225,6 +427,19 @@ class SearchResult:
     seconds: float
     options: dict = field(default_factory=dict)
     evaluated_metrics: dict[str, np.ndarray] = field(default_factory=dict)
+    shape: np.ndarray | None = None
+
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """Every evaluated point as columns (for CSV): gains, shape, objective, violation,
+        metrics (SI)."""
+        names = ["g1", "g2", "g3"]
+        cols = [self.evaluated[:, 0], self.evaluated[:, 1], self.evaluated[:, 2]]
+        names += ["objective", "violation"]
+        cols += [self.evaluated_objective, self.evaluated_violation]
+        for k in sorted(self.evaluated_metrics):
+            names.append(k)
+            cols.append(np.asarray(self.evaluated_metrics[k], float))
+        return names, np.column_stack(cols)
 
     def pareto(self, first: str = "settling_time", second: str = "residual_energy",
                *, feasible_only: bool = True) -> np.ndarray:
@@ -255,8 +470,9 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     """
     import time
 
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective = {objective!r}: must be one of {', '.join(OBJECTIVES)}")
+    _check_objective(case, objective)
+    if box.searches_shape and case.shape is None:
+        raise ValueError("box searches alpha/u_ref but the case has no ShapeFamily (law II)")
     constraints = constraints or Constraints()
     say = progress or (lambda _m: None)
     log_g: list[np.ndarray] = []
@@ -266,10 +482,13 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     t0 = time.perf_counter()
 
     def batch(zt: np.ndarray) -> np.ndarray:
-        g = box.gains(np.asarray(zt).T)
+        z = np.asarray(zt).T
+        g = box.gains(z)
         if not np.all(box.contains(g)):  # never happens: DE keeps to its bounds
             raise RuntimeError("a candidate left the stable-region box")
-        met = evaluate(case, g)
+        shapes = (box.shape(z, case.shape.alpha, case.shape.u_ref)
+                  if box.searches_shape else None)
+        met = evaluate(case, g, shapes)
         viol = constraints.violations(met)
         worst = np.max(np.column_stack(list(viol.values())), axis=1) if viol else (
             np.full(g.shape[0], -np.inf))
@@ -294,7 +513,10 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     else:
         i = int(np.argmin(V))  # the closest design: least worst violation
     best = G[i]
-    met = {k: float(v[0]) for k, v in evaluate(case, best[None, :]).items()}
+    em = {k: np.concatenate([m[k] for m in log_m]) for k in log_m[0]}
+    shape = (np.array([em["alpha"][i], em["u_ref"][i]]) if case.shape is not None else None)
+    met = {k: float(v[0]) for k, v in evaluate(
+        case, best[None, :], shape[None, :] if box.searches_shape else None).items()}
     viol = constraints.violations({k: np.array([v]) for k, v in met.items()})
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     return SearchResult(
@@ -303,19 +525,32 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
         evaluated_violation=V, evaluations=G.shape[0] + 1,
         seconds=time.perf_counter() - t0,
         options={"seed": seed, "popsize": popsize, "maxiter": maxiter, "box": box.bounds},
-        evaluated_metrics={k: np.concatenate([m[k] for m in log_m]) for k in log_m[0]},
+        evaluated_metrics=em, shape=shape,
     )
 
 
+def _check_objective(case: TuningCase, objective: str) -> None:
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective = {objective!r}: must be one of {', '.join(OBJECTIVES)}")
+    if objective not in case.available():
+        need = ("law II's reference (a ShapeFamily)" if objective in _NEEDS_SHAPE
+                else "robustness plants (TuningCase.robust_plants)")
+        raise ValueError(f"objective = {objective!r} needs {need}")
+
+
 def evaluate_fixed(case: TuningCase, gains: np.ndarray, objective: str,
-                   constraints: Constraints | None = None) -> SearchResult:
-    """A :class:`SearchResult` for given gains (no search): to set hand-tuned designs beside
-    tuned ones on the same footing."""
+                   constraints: Constraints | None = None,
+                   shape: np.ndarray | None = None) -> SearchResult:
+    """A :class:`SearchResult` for given gains (and law II shape ``[alpha, u_ref]``; default
+    the case's reference), no search: to set hand-tuned designs beside tuned ones on the same
+    footing."""
     import time
 
+    _check_objective(case, objective)
     t0 = time.perf_counter()
     g = np.asarray(gains, float)
-    met = {k: float(v[0]) for k, v in evaluate(case, g[None, :]).items()}
+    sh = None if shape is None else np.asarray(shape, float)[None, :]
+    met = {k: float(v[0]) for k, v in evaluate(case, g[None, :], sh).items()}
     viol = (constraints or Constraints()).violations({k: np.array([v]) for k, v in met.items()})
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     worst = max((float(v[0]) for v in viol.values()), default=-np.inf)
@@ -324,4 +559,6 @@ def evaluate_fixed(case: TuningCase, gains: np.ndarray, objective: str,
                         evaluated=g[None, :], evaluated_objective=np.array([met[objective]]),
                         evaluated_violation=np.array([worst]), evaluations=1,
                         seconds=time.perf_counter() - t0, options={"search": False},
-                        evaluated_metrics={k: np.array([v]) for k, v in met.items()})
+                        evaluated_metrics={k: np.array([v]) for k, v in met.items()},
+                        shape=(np.array([met["alpha"], met["u_ref"]]) if "alpha" in met
+                               else None))
