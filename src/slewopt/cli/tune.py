@@ -264,7 +264,7 @@ def run(args) -> int:
                           n_flexible=args.modes, n_elements=args.elements,
                           constraints=dataclasses.replace(cons, min_stability_margin=None,
                                                           max_mu=None, worst_case=False),
-                          alpha=a_win, u_max=u_win)
+                          alpha=a_win, u_ref=u_win)
     d = _report(problem, args, res, val, u)
     if args.save:
         _save(args.save, res, val)

@@ -17,6 +17,7 @@ what the constraints are checked on.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -300,6 +301,9 @@ class TuningCase:
         Law II's reference family (needed to search ``alpha``/``u_max`` and for mu of Eq 22).
     robust_plants : tuple of FrictionPlant
         Perturbed plants every candidate is also flown on (empty: nominal only).
+
+    Every candidate is flown with the same noise realization (``common_noise``: common random
+    numbers), so a candidate's metrics do not depend on its place in a batch.
     """
 
     plant: FrictionPlant
@@ -320,7 +324,10 @@ class TuningCase:
 
 def _metrics(case: TuningCase, plants: list[FrictionPlant] | FrictionPlant, reference,
              gains: np.ndarray, x0: np.ndarray):
-    h = simulate_loop(plants, reference, gains, x0, case.config, store_outputs=False)
+    # common random numbers: every candidate flies the same disturbance and gauge noise, so
+    # candidates are compared on the design alone, whatever their row or batch
+    config = dataclasses.replace(case.config, common_noise=True)
+    h = simulate_loop(plants, reference, gains, x0, config, store_outputs=False)
     m = slew_metrics(h, case.plant.modal, case.start, case.target, u_max=case.config.u_max)
     settle = np.where(np.isfinite(m.settling_time), m.settling_time, case.config.duration)
     return h, m, settle

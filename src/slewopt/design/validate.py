@@ -9,18 +9,18 @@ stays as designed, so every draw also carries its own design-inertia mismatch.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from slewopt.design.robust import perturbed_problem
 from slewopt.design.search import Constraints
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import simulate_loop
 from slewopt.model import build_model, truncate
-from slewopt.problem.spec import HubBeamStructure, LumpedStructure, Problem
+from slewopt.problem.spec import Problem
 
 __all__ = ["Validation", "draw_problems", "validate_design"]
 
@@ -34,20 +34,7 @@ def draw_problems(problem: Problem, draws: int, seed: int) -> tuple[list[Problem
     rng = np.random.default_rng(seed)
     half = np.array([u.stiffness, u.tip_mass, u.hub_inertia, u.friction])
     f = 1.0 + rng.uniform(-1.0, 1.0, size=(draws, 4)) * half
-    out = []
-    e = problem.experiment
-    for fs, fm, fh, ff in f:
-        s = problem.structure
-        if isinstance(s, HubBeamStructure):
-            beams = dataclasses.replace(s.beams, EI=s.beams.EI * fs, tip_mass=s.beams.tip_mass * fm)
-            s2 = dataclasses.replace(s, hub_inertia=s.hub_inertia * fh, beams=beams)
-        elif isinstance(s, LumpedStructure):
-            s2 = dataclasses.replace(s, stiffness=s.stiffness * fs)
-        else:  # pragma: no cover
-            raise TypeError(type(s).__name__)
-        exp = dataclasses.replace(e, friction_coulomb=e.friction_coulomb * ff,
-                                  friction_viscous=e.friction_viscous * ff)
-        out.append(dataclasses.replace(problem, structure=s2, experiment=exp))
+    out = [perturbed_problem(problem, row) for row in f]
     return out, f
 
 
@@ -89,12 +76,16 @@ class Validation:
 def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int = 200,
                     seed: int = 0, n_flexible: int = 6, n_elements: int = 12,
                     constraints: Constraints | None = None, alpha: float | None = None,
-                    u_max: float | None = None, duration: float | None = None) -> Validation:
-    """Fly ``gains`` (SI ``[g1, g2, g3]``) with ``law`` on ``draws`` perturbed plants."""
+                    u_ref: float | None = None, duration: float | None = None) -> Validation:
+    """Fly ``gains`` (SI ``[g1, g2, g3]``) with ``law`` on ``draws`` perturbed plants.
+
+    ``alpha`` and ``u_ref`` set law II's torque-shaped reference (default: the problem's alpha
+    and torque limit); the actuator always saturates at the problem's torque limit.
+    """
     problems, factors = draw_problems(problem, draws, seed)
-    config = loop_config(problem, u_max=u_max, seed=seed, duration=duration)
+    config = loop_config(problem, seed=seed, duration=duration)
     nominal = truncate(build_model(problem, n_elements), n_flexible)
-    ref = make_reference(problem, nominal, law, config, alpha=alpha, u_max=u_max)
+    ref = make_reference(problem, nominal, law, config, alpha=alpha, u_max=u_ref)
     plants, x0 = [], []
     for p in problems:
         modal = truncate(build_model(p, n_elements), n_flexible)

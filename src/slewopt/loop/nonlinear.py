@@ -698,7 +698,9 @@ def _draw_noise(config: LoopConfig, P: int, has_rq: bool) -> tuple[np.ndarray, n
     dist = np.zeros((K, P))
     gauge = np.zeros((K, m, P))
     if n_d + n_g:
-        r = np.random.default_rng(config.seed).standard_normal((K, n_d + n_g, P))
+        r = np.random.default_rng(config.seed).standard_normal(
+            (K, n_d + n_g, 1 if config.common_noise else P))
+        r = np.broadcast_to(r, (K, n_d + n_g, P))
         if n_d:
             dist = config.disturbance_sigma * r[:, 0]
         if n_g:

@@ -61,7 +61,8 @@ class DigitalFilter:
         if not self.order:
             return y, state
         new = np.empty_like(state)
-        new[:, :-1] = state[:, 1:] + np.outer(x, b[1:-1]) - np.outer(y, a[1:-1])
+        # the same products as np.outer(x, b[1:-1]) and np.outer(y, a[1:-1]), without the calls
+        new[:, :-1] = state[:, 1:] + x[:, None] * b[1:-1] - y[:, None] * a[1:-1]
         new[:, -1] = b[-1] * x - a[-1] * y
         return y, new
 

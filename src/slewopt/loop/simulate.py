@@ -4,15 +4,33 @@ The controller runs at ``sample_rate`` with a zero-order hold. Inside each contr
 plant is propagated in ``substeps`` exact steps (matrix exponentials of the sliding or stuck
 phase, see :mod:`slewopt.loop.plant`); strain gauges are sampled at the substeps. Phase changes of
 the bearing (stick, break-away, reversal) are detected at every substep and located to machine
-precision on the exact solution, so the simulation is event-accurate. Many gain sets run at once
-(the leading axis of every array); members meeting an event are handled one by one, the rest stay
-vectorized.
+precision on the exact solution, so the simulation is event-accurate. Many gain sets (or plants)
+run at once, along the leading axis of every array.
+
+A control period is processed as a block. Every member's states after each of its substeps come
+from one product with the powers of the substep transition of its phase
+(:class:`~slewopt.loop.plant.BatchSteps`), and the block is measured at once (angle, rate,
+holding torque, every output). Members whose guard changed sign at some substep are taken back to
+the first such substep, their phase changes located there, and the rest of their period
+propagated again in the new phase.
+
+A phase change is located by scanning its substep in ``N_SCAN`` exact pieces (precomputed
+transitions) and, inside the first piece whose end has the guard's sign changed, by safeguarded
+Newton iterations on the exact solution written as its Taylor series over the piece (precomputed
+matrices, checked against the matrix exponential to round-off when built; a plant whose series
+would not converge falls back to a fresh matrix exponential per trial time,
+:func:`_resolve_events`). A few simultaneous events are located member by member, many at once in
+vectorized rounds.
 
 Resolution limits, by design: a phase change is detected when the guard has changed sign at the
-end of a substep (or at one of the ``n_scan`` points inside it while events are being located),
+end of a substep (or at one of the ``N_SCAN`` points inside it while events are being located),
 so a stick-and-break-away pair shorter than that, or a double zero crossing of the rate inside it,
 is not seen (refine ``substeps`` to resolve them); impulses are applied at the start of the
 substep that contains their time.
+
+When no member has a gauge gain (``g3 = 0`` for all), the strain-gauge filter cannot reach the
+control and is not run; its noise samples are still drawn, so the random streams (and with them
+the disturbances) are those of a run that filters them.
 """
 
 from __future__ import annotations
@@ -23,10 +41,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slewopt.loop.laws import Reference
-from slewopt.loop.plant import FrictionPlant, PlantBatch
+from slewopt.loop.plant import BatchSteps, FrictionPlant, PlantBatch
 from slewopt.loop.sensors import Sensors, quantize
 
 __all__ = ["LoopConfig", "SimulationError", "SimulationHistory", "simulate_loop"]
+
+# members meeting an event at once above which the vectorized event location pays off
+_FEW_EVENTS = 8
 
 
 @dataclass(frozen=True)
@@ -51,6 +72,10 @@ class LoopConfig:
         ``(time [s], angular impulse [N m s])`` applied to the hub.
     seed : int
         Seed of the noise generator (gauge noise, disturbances).
+    common_noise : bool
+        Every member of a batch sees the same noise realization (common random numbers: what
+        a search comparing candidates needs, and a member's result then does not depend on
+        its row or the batch size). False: each member draws its own (Monte Carlo).
     max_events : int
         Bearing phase changes allowed in one substep before the run is declared chattering.
     """
@@ -64,6 +89,7 @@ class LoopConfig:
     impulses: tuple[tuple[float, float], ...] = ()
     seed: int = 0
     max_events: int = 50
+    common_noise: bool = False
 
     def __post_init__(self) -> None:
         if not self.sample_rate > 0:
@@ -219,6 +245,255 @@ def _resolve_events(plant: FrictionPlant, x0: np.ndarray, mode: float, w: float,
             return x, mode, count
 
 
+def _locate(rc: list[float], stuck: bool, mode: float, w: float, c1: float, wd: float,
+            width: float, g_lo: float, g_hi: float, first: bool, h: float) -> tuple[float, bool]:
+    """Time of the phase change inside a scan piece, from its guard polynomial.
+
+    ``rc`` are the guard row's coefficients along the exact solution in ``t = tau / wd``,
+    highest power first; ``g_lo``, ``g_hi`` the guard at the piece's ends. The same safeguarded
+    Newton iteration as :func:`_resolve_events`. Returns ``(tau, wrong_way)``, ``wrong_way``
+    when a slide would start against its direction (the bearing then holds the hub).
+    """
+
+    def guard(tau: float) -> tuple[float, float]:
+        t = tau / wd
+        p, dp = rc[0], 0.0
+        for ck in rc[1:]:
+            dp = dp * t + p
+            p = p * t + ck
+        if stuck:
+            lam = -w - p
+            return c1 - abs(lam), math.copysign(1.0, lam) * dp / wd
+        return mode * p, mode * dp / wd
+
+    lo, hi = 0.0, width
+    if g_lo <= 0 and guard(0.0)[1] > 0:
+        # on the boundary but leaving it (e.g. just broke away): step off it, then search
+        lo = 1e-9 * width
+        g_lo = guard(lo)[0]
+    if g_lo <= 0:  # on the boundary and not leaving it: the event is right here
+        return lo, (not stuck and lo == 0.0 and first)
+    tau = lo + (width - lo) * g_lo / (g_lo - g_hi)
+    for _ in range(40):
+        gv, dg = guard(tau)
+        if gv > 0:
+            lo = tau
+        else:
+            hi = tau
+        if abs(gv) <= 1e-15 * (abs(g_lo) + 1e-300) or hi - lo <= 1e-15 * h:
+            break
+        newton = tau - gv / dg if dg != 0 else 0.5 * (lo + hi)
+        tau = newton if lo < newton < hi else 0.5 * (lo + hi)
+    return tau, False
+
+
+def _taylor(bs: BatchSteps, ph: np.ndarray, q: np.ndarray, Z: np.ndarray,
+            t: np.ndarray) -> np.ndarray:
+    """States ``t * width`` into a scan piece from ``Z = (x, v)`` (rows), by the series."""
+    S = np.einsum("aij,aj->ai", bs.T[ph, q], Z).reshape(Z.shape[0], bs.n_terms, -1)
+    return np.einsum("ak,akn->an", t[:, None] ** bs.powers, S)
+
+
+def _resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarray,
+                   w: np.ndarray, c1: np.ndarray, a: np.ndarray, a2: np.ndarray,
+                   hold: np.ndarray, h: float, max_events: int,
+                   t0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Propagate several members over one substep, locating every bearing phase change.
+
+    The algorithm of :func:`_resolve_events`, vectorized over the members (one phase change
+    of every member per round): each phase is scanned in ``n_scan`` exact pieces for a sign
+    change of its guard, which is then located by safeguarded Newton iterations (per member,
+    :func:`_locate`) on the exact solution written as its Taylor series over the piece.
+
+    Parameters
+    ----------
+    bs : BatchSteps
+        Steps of the plants.
+    q : ndarray of int
+        Each member's plant row in ``bs``.
+    x0, mode0, w, c1 : ndarray
+        States at the start of the substep, bearing phases, hub torques, Coulomb friction.
+    a, a2, hold : ndarray
+        Hub rows of the mode shapes, ``a . a``, holding-torque rows of the members.
+    t0 : ndarray
+        Start time of the substep of each member (for messages).
+    """
+    A, n = x0.shape
+    k_modes = a.shape[1]
+    n_scan = bs.n_scan
+    wd = bs.width
+    tiny = 1e-15 * h
+    x = np.array(x0, float)
+    mode = np.array(mode0, float)
+    pos = np.zeros(A)
+    count = np.zeros(A, dtype=int)
+    cols = np.arange(n_scan + 2)
+    act = np.arange(A)
+    while act.size:
+        Aa = act.size
+        qa, ma, wa, ca = q[act], mode[act], w[act], c1[act]
+        st = ma == 0
+        ph = st.astype(np.intp)
+        v = np.where(st, 0.0, wa - ma * ca)
+        # the rest of the substep: nq whole scan pieces, then a shorter one of length f
+        r = h - pos[act]
+        nq = np.minimum(n_scan, (r / wd).astype(int))
+        f = r - nq * wd
+        f[f <= tiny] = 0.0
+        Z = np.empty((Aa, n + 1))
+        Z[:, :n] = x[act]
+        Z[:, n] = v
+        pts = np.empty((Aa, n_scan + 2, n))  # start, end of every whole piece, end of the last
+        pts[:, 0] = x[act]
+        pts[:, 1:n_scan + 1] = np.einsum("aij,aj->ai", bs.E[ph, qa], Z).reshape(Aa, n_scan, n)
+        has_f = f > 0
+        if has_f.any():
+            fi = np.flatnonzero(has_f)
+            Zf = np.empty((fi.size, n + 1))
+            Zf[:, :n] = pts[fi, nq[fi]]
+            Zf[:, n] = v[fi]
+            pts[fi, n_scan + 1] = _taylor(bs, ph[fi], qa[fi], Zf, f[fi] / wd)
+        raw = np.einsum("asi,ai->as", pts, bs.guard[ph, qa])
+        g = np.where(st[:, None], ca[:, None] - np.abs(-wa[:, None] - raw), ma[:, None] * raw)
+        valid = (((cols >= 1) & (cols[None, :] <= nq[:, None]))
+                 | ((cols == n_scan + 1) & has_f[:, None]))
+        bad = valid & (g < 0)
+        has_ev = bad.any(axis=1)
+        done = np.flatnonzero(~has_ev)
+        if done.size:
+            last = np.where(has_f[done], n_scan + 1, nq[done])
+            x[act[done]] = pts[done, last]
+        ev = np.flatnonzero(has_ev)
+        if not ev.size:
+            break
+        kc = bad[ev].argmax(axis=1)  # first scan point past the sign change
+        part = kc == n_scan + 1
+        prev = np.where(part, nq[ev], kc - 1)
+        base = pts[ev, prev]
+        g_lo = g[ev, prev]
+        g_hi = g[ev, kc]
+        width = np.where(part, f[ev], wd)
+        first = np.where(part, nq[ev] == 0, kc == 1)
+        phe, qe, ste = ph[ev], qa[ev], st[ev]
+        Zb = np.empty((ev.size, n + 1))
+        Zb[:, :n] = base
+        Zb[:, n] = v[ev]
+        coef = np.einsum("akj,aj->ak", bs.R[phe, qe], Zb)[:, ::-1]
+        located = [_locate(rc, s_, m_, w_, c_, wd, wi, lo_, hi_, fi_, h)
+                   for rc, s_, m_, w_, c_, wi, lo_, hi_, fi_ in zip(
+                       coef.tolist(), ste.tolist(), ma[ev].tolist(), wa[ev].tolist(),
+                       ca[ev].tolist(), width.tolist(), g_lo.tolist(), g_hi.tolist(),
+                       first.tolist(), strict=True)]
+        tau = np.array([lc[0] for lc in located])
+        wrong = np.array([lc[1] for lc in located])
+        xe = np.array(base)
+        moved = np.flatnonzero(tau > 0)
+        if moved.size:
+            xe[moved] = _taylor(bs, phe[moved], qe[moved], Zb[moved], tau[moved] / wd)
+        sl = ~ste
+        if sl.any():  # a slide that stops: hub rate exactly zero, beam rates kept
+            ai = a[act[ev][sl]]
+            s = np.einsum("ai,ai->a", xe[sl, k_modes:], ai) / a2[act[ev][sl]]
+            xe[sl, k_modes:] -= s[:, None] * ai
+        lam = -wa[ev] - np.einsum("ai,ai->a", xe, hold[act[ev]])
+        new_mode = np.where(sl & (np.abs(lam) <= ca[ev]), 0.0, -np.copysign(1.0, lam))
+        new_mode[wrong] = 0.0
+        idx = act[ev]
+        x[idx] = xe
+        mode[idx] = new_mode
+        pos[idx] += np.where(part, nq[ev], kc - 1) * wd + tau
+        count[idx] += 1
+        over = np.flatnonzero(count[idx] > max_events)
+        if over.size:
+            raise SimulationError(
+                f"the bearing changed phase more than {max_events} times in one substep near "
+                f"t = {t0[idx[over[0]]]:.6f} s (stick-slip chattering); refine the substeps or "
+                "check friction")
+        act = idx[h - pos[idx] > tiny]
+    return x, mode, count
+
+
+def _resolve_one(bs: BatchSteps, q: int, x0: np.ndarray, mode: float, w: float, c1: float,
+                 a: np.ndarray, a2: float, hold: np.ndarray, h: float, max_events: int,
+                 t0: float) -> tuple[np.ndarray, float, int]:
+    """One member over one substep: :func:`_resolve_batch` for a single member, without the
+    gathers (cheaper when few members meet an event at once). The guard at the scan points
+    comes from :attr:`BatchSteps.GE` and only the states needed are formed."""
+    n = x0.size
+    n_scan = bs.n_scan
+    wd = bs.width
+    K = bs.n_terms
+    tiny = 1e-15 * h
+    x = np.array(x0, float)
+    z = np.empty(n + 1)
+    zq = np.empty(n + 1)
+    pos = 0.0
+    count = 0
+    while True:
+        stuck = mode == 0
+        ph = 1 if stuck else 0
+        v = 0.0 if stuck else w - mode * c1
+        E, R, T = bs.E[ph, q], bs.R[ph, q], bs.T[ph, q]
+        r = h - pos
+        nq = min(n_scan, int(r / wd))
+        f = r - nq * wd
+        if f <= tiny:
+            f = 0.0
+        z[:n] = x
+        z[n] = v
+        # guard row at the start, at the end of every whole piece and of the shorter last one
+        raw = [float(x @ bs.guard[ph, q])]
+        if nq:
+            raw += (bs.GE[ph, q, :nq] @ z).tolist()
+        zq[:] = z
+        if f > 0:
+            if nq:
+                zq[:n] = E[(nq - 1) * n:nq * n] @ z
+            cf = (R @ zq).tolist()
+            t, p = f / wd, 0.0
+            for ck in reversed(cf):
+                p = p * t + ck
+            raw.append(p)
+        g = [c1 - abs(-w - c) for c in raw] if stuck else [mode * c for c in raw]
+        n_pts = nq + (f > 0)
+        k = next((i for i in range(1, n_pts + 1) if g[i] < 0), 0)
+        if not k:
+            if f > 0:
+                return (f / wd) ** bs.powers @ (T @ zq).reshape(K, n), mode, count
+            return E[(nq - 1) * n:nq * n] @ z, mode, count
+        if k == 1:
+            zb = z
+        elif k <= nq:
+            zb = np.append(E[(k - 2) * n:(k - 1) * n] @ z, v)
+        else:  # the shorter last piece starts after nq whole ones
+            zb = zq
+        rc = (R @ zb).tolist()[::-1]
+        width = wd if k <= nq else f
+        tau, wrong = _locate(rc, stuck, mode, w, c1, wd, width, g[k - 1], g[k], k == 1, h)
+        # the state there; a slide that stops has its hub rate set to zero (beam rates kept)
+        if tau > 0:
+            xe = (tau / wd) ** bs.powers @ ((T if stuck else bs.Ts[q]) @ zb).reshape(K, n)
+        else:
+            xe = np.array(zb[:n])
+            if not stuck:
+                rates = xe[a.size:]
+                rates -= (float(rates @ a) / a2) * a
+        if wrong:
+            mode = 0.0
+        else:
+            lam = -w - float(xe @ hold)
+            mode = 0.0 if (not stuck and abs(lam) <= c1) else -math.copysign(1.0, lam)
+        x = xe
+        pos += (k - 1) * wd + tau
+        count += 1
+        if count > max_events:
+            raise SimulationError(
+                f"the bearing changed phase more than {max_events} times in one substep near "
+                f"t = {t0:.6f} s (stick-slip chattering); refine the substeps or check friction")
+        if h - pos <= tiny:
+            return x, mode, count
+
+
 def simulate_loop(
     plant: FrictionPlant | list[FrictionPlant],
     reference: Reference,
@@ -236,7 +511,8 @@ def simulate_loop(
         Structure and bearing, shared by every member, or one per member (Monte Carlo draws;
         same state size and outputs). With several plants, ``gains`` may be one row.
     reference : Reference
-        Reference of the law (I, II or exact).
+        Reference of the law (I, II or exact), or a batch of references whose :meth:`at`
+        returns one column per member.
     gains : ndarray
         ``[g1, g2, g3]`` per member (SI), already checked against the stable region.
     x0 : ndarray
@@ -246,6 +522,16 @@ def simulate_loop(
         Digital loop, sensors, disturbances, duration.
     store_outputs : bool
         Keep every output's history (memory ~ batch x substeps x outputs).
+
+    Returns
+    -------
+    SimulationHistory
+        Histories at every substep, final states, peaks of every output.
+
+    Raises
+    ------
+    SimulationError
+        If the bearing changes phase more than ``config.max_events`` times in one substep.
     """
     gains = np.atleast_2d(np.asarray(gains, float))
     m_sub = config.substeps
@@ -266,7 +552,9 @@ def simulate_loop(
     has_rq = "root_quantity" in names
     i_rq = names.index("root_quantity") if has_rq else None
     friction = pb.friction
-    c1 = pb.c1
+    frictionless = pb.frictionless
+    shared = pb.shared
+    c1, c2 = pb.c1, pb.c2
     sens = config.sensors
     K = config.n_samples
     n_t = K * m_sub + 1
@@ -291,25 +579,32 @@ def simulate_loop(
                   if sens.rate is not None else None)
     gauge_state = (sens.gauge.initial_state(np.zeros(P)) if sens.gauge is not None else None)
     rq_meas = np.zeros(P)
-    w_tot = np.zeros(P)
+    gauge_chain = has_rq and (sens.gauge is not None or sens.gauge_noise > 0)
+    gauge_noise = gauge_chain and sens.gauge_noise > 0
+    # with g3 = 0 for every member the gauge reading is multiplied by zero: skip the filter
+    run_gauge = gauge_chain and bool(np.any(gains[:, 2] != 0))
+    exact_rq = has_rq and sens.gauge is None and sens.gauge_noise == 0
+
+    # Random numbers of a period, in the order the loop consumes them: the disturbance, then one
+    # gauge-noise sample per substep. Drawn for many periods at once (the same stream).
+    n_d = 1 if config.disturbance_sigma > 0 else 0
+    n_rand = n_d + (m_sub if gauge_noise else 0)
+    P_rand = 1 if config.common_noise else P  # one realization broadcast to every member
+    chunk = max(1, min(K, 2**20 // max(1, n_rand * P_rand)))
+    rand = np.empty((0, n_rand, P_rand))
 
     peak = np.zeros((P, len(names)))
     y_hist = np.empty((n_t, P, len(names))) if store_outputs else None
-    frictionless = pb.frictionless
 
-    def total_torque(w_applied: np.ndarray) -> np.ndarray:
-        return w_applied if frictionless else pb.hub_torque_total(x, w_applied, mode)
+    def vdb(vec: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Row-wise ``vec . x`` of a block of states (batch, m, n): shape (batch, m)."""
+        if shared:  # one product over every row (a 3-D matmul would loop over the members)
+            return (X.reshape(-1, n) @ vec).reshape(X.shape[:2])
+        return np.einsum("pmi,pi->pm", X, vec)
 
-    def record(j: int, w_applied: np.ndarray, u_applied: np.ndarray) -> None:
-        theta_h[:, j] = pb.theta(x)
-        rate_h[:, j] = pb.rate(x)
-        torque_h[:, j] = u_applied
-        if friction:
-            stuck_h[:, j] = mode == 0
-        y = pb.outputs(x, total_torque(w_applied))
-        np.maximum(peak, np.abs(y), out=peak)
-        if y_hist is not None:
-            y_hist[j] = y
+    def col(v: np.ndarray) -> np.ndarray:
+        """A per-member array (or a shared scalar) broadcast against (batch, m)."""
+        return v[:, None] if v.ndim else v
 
     def check_stick_at_rest(idx: np.ndarray, w: np.ndarray) -> None:
         """Members with zero hub rate: stick if the bearing can hold them, else start sliding."""
@@ -317,70 +612,249 @@ def simulate_loop(
         lim = c1 if c1.ndim == 0 else c1[idx]
         mode[idx] = np.where(np.abs(lam) <= lim, 0.0, -np.sign(lam))
 
-    def rq_of(y_or_x: np.ndarray, w_t: np.ndarray) -> np.ndarray:
-        return pb.outputs(y_or_x, w_t)[:, i_rq]
+    # transitions over 1 .. m substeps of each phase: one product gives a period's states
+    bs = pb.steps(m_sub, events=friction)
+    q_of = pb.plant_index if not shared else np.zeros(P, dtype=np.intp)
+    if shared:
+        ST_slide, ST_stuck = bs.S[0, 0].T, bs.S[1, 0].T
+    else:
+        S_cur = bs.S[0, q_of]  # each member's stack in its current phase
+        cur_stuck = np.zeros(P, dtype=bool)
+    c1_m = np.broadcast_to(c1, (P,))
+    a_m = np.broadcast_to(pb.a, (P, pb.a.shape[-1]))
+    a2_m = np.broadcast_to(pb.a_norm2, (P,))
+    hold_m = np.broadcast_to(pb.hold, (P, n))
+    ok_m = bs.taylor_ok[q_of]
 
+    def sync_phase() -> None:
+        """Per-member plants: point each member's stack at its current phase."""
+        chg = np.flatnonzero((mode == 0) != cur_stuck)
+        if chg.size:
+            st = mode[chg] == 0
+            S_cur[chg] = bs.S[st.astype(np.intp), q_of[chg]]
+            cur_stuck[chg] = st
+
+    def resolve(p: np.ndarray, xs: np.ndarray, md: np.ndarray, wp: np.ndarray,
+                t0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Members ``p`` over one substep from ``xs``, every phase change located."""
+        fast = ok_m[p]
+        if fast.all():
+            return _resolve_batch(bs, q_of[p], xs, md, wp, c1_m[p], a_m[p], a2_m[p], hold_m[p],
+                                  h, config.max_events, t0)
+        xe, me, ne = np.array(xs), np.array(md), np.zeros(p.size, dtype=int)
+        if fast.any():
+            f = np.flatnonzero(fast)
+            xe[f], me[f], ne[f] = _resolve_batch(bs, q_of[p[f]], xs[f], md[f], wp[f],
+                                                 c1_m[p[f]], a_m[p[f]], a2_m[p[f]],
+                                                 hold_m[p[f]], h, config.max_events, t0[f])
+        for i in np.flatnonzero(~fast):  # series not usable: a matrix exponential per trial
+            xe[i], me[i], ne[i] = _resolve_events(pb.member(int(p[i])), xs[i], float(md[i]),
+                                                  float(wp[i]), h, config.max_events,
+                                                  float(t0[i]))
+        return xe, me, ne
+
+    Xb = np.empty((P, m_sub, n))  # states after each substep of the period
+    Xb2 = Xb.reshape(P, m_sub * n)
+    Mb = np.ones((P, m_sub))  # phases after each substep (all "+1" without friction)
+    Z = np.empty((P, n + 1))  # (state, held hub input) at the start of a segment
+
+    def events_one(pa: int, i: int, s: int, e: int, w: np.ndarray, j0: int) -> None:
+        """Member ``pa`` from substep ``i`` (its first with a guard sign change) to the end
+        ``e`` of the segment that starts at substep ``s``."""
+        nonlocal events
+        qa = int(q_of[pa])
+        md, wp, cp = float(mode[pa]), float(w[pa]), float(c1_m[pa])
+        xs = x[pa] if i == s else Xb[pa, i - 1]
+        zt = np.empty(n + 1)
+        while True:
+            if ok_m[pa]:
+                xe, md, ne = _resolve_one(bs, qa, xs, md, wp, cp, a_m[pa], float(a2_m[pa]),
+                                          hold_m[pa], h, config.max_events, (j0 + i) * h)
+            else:  # series not usable: a matrix exponential per trial time
+                xe, md, ne = _resolve_events(pb.member(pa), xs, md, wp, h, config.max_events,
+                                             (j0 + i) * h)
+            events += ne
+            Xb[pa, i] = xe
+            Mb[pa, i] = md
+            i += 1
+            if i == e:
+                break
+            # the rest of the segment in the new phase, in one product
+            ph = 1 if md == 0 else 0
+            zt[:n] = xe
+            zt[n] = 0.0 if md == 0 else wp - md * cp
+            Y = (bs.S[ph, qa, :(e - i) * n] @ zt).reshape(e - i, n)
+            gY = Y @ bs.guard[ph, qa]
+            bad = np.abs(-wp - gY) > cp if md == 0 else gY * md < 0
+            jh = int(bad.argmax()) if bad.any() else e - i
+            Xb[pa, i:i + jh] = Y[:jh]
+            Mb[pa, i:i + jh] = md
+            if jh == e - i:
+                break
+            xs = Y[jh - 1] if jh else xe
+            i += jh
+        mode[pa] = md
+
+    def advance(s: int, e: int, w: np.ndarray, j0: int) -> None:
+        """Substeps ``s .. e - 1`` of the period starting at substep ``j0``: every member's
+        states at once, then the members whose guard changed sign are taken back to their
+        first such substep, their events located, and the rest of their substeps redone."""
+        nonlocal x, events
+        L = e - s
+        Z[:, :n] = x
+        Z[:, n] = w - mode * c1
+        whole = L == m_sub  # the whole period (no impulse inside): products straight into Xb
+        if shared:
+            if whole:
+                np.matmul(Z, ST_slide, out=Xb2)
+            else:
+                Xb[:, s:e] = (Z @ ST_slide[:, :L * n]).reshape(P, L, n)
+            if friction:
+                stk = np.flatnonzero(mode == 0)
+                if stk.size:
+                    Xb[stk, s:e] = (Z[stk] @ ST_stuck[:, :L * n]).reshape(stk.size, L, n)
+        else:
+            if friction:
+                sync_phase()
+            if whole:
+                np.matmul(S_cur, Z[:, :, None], out=Xb2[:, :, None])
+            else:
+                Xb[:, s:e] = np.matmul(S_cur[:, :L * n], Z[:, :, None]).reshape(P, L, n)
+        if not friction:
+            x = Xb[:, e - 1].copy()
+            return
+        Mb[:, s:e] = mode[:, None]
+        X = Xb[:, s:e]
+        r_b = vdb(pb.c_rate, X)
+        lam_b = -w[:, None] - vdb(pb.hold, X)
+        hit = np.where((mode != 0)[:, None], r_b * mode[:, None] < 0, np.abs(lam_b) > col(c1))
+        p = np.flatnonzero(hit.any(axis=1))
+        if 0 < p.size <= _FEW_EVENTS:
+            first = s + hit[p].argmax(axis=1)
+            for pa, ia in zip(p.tolist(), first.tolist(), strict=True):
+                events_one(pa, ia, s, e, w, j0)
+        elif p.size:
+            i = s + hit[p].argmax(axis=1)  # first substep whose end has the guard changed
+            xs = np.where((i == s)[:, None], x[p], Xb[p, np.maximum(i - 1, s)])
+            md, wp = mode[p], w[p]
+            while p.size:
+                xe, md, ne = resolve(p, xs, md, wp, (j0 + i) * h)
+                events += int(ne.sum())
+                Xb[p, i] = xe
+                Mb[p, i] = md
+                i = i + 1
+                # the rest of the segment in the new phase, in one product per member
+                rest = e - i
+                more = rest > 0
+                mode[p[~more]] = md[~more]
+                p, i, xe, md, wp, rest = p[more], i[more], xe[more], md[more], wp[more], rest[more]
+                if not p.size:
+                    break
+                n_rest = int(rest.max())
+                st = md == 0
+                Zt = np.empty((p.size, n + 1))
+                Zt[:, :n] = xe
+                Zt[:, n] = np.where(st, 0.0, wp - md * c1_m[p])
+                Y = np.einsum("aij,aj->ai", bs.S[st.astype(np.intp), q_of[p], :n_rest * n],
+                              Zt).reshape(p.size, n_rest, n)
+                gY = np.einsum("asi,ai->as", Y, bs.guard[st.astype(np.intp), q_of[p]])
+                bad = np.where(st[:, None], np.abs(-wp[:, None] - gY) > c1_m[p][:, None],
+                               gY * md[:, None] < 0)
+                bad &= np.arange(n_rest) < rest[:, None]
+                jh = np.where(bad.any(axis=1), bad.argmax(axis=1), rest)
+                for a_, (pa, ia, ja) in enumerate(zip(p.tolist(), i.tolist(), jh.tolist(),
+                                                     strict=True)):
+                    Xb[pa, ia:ia + ja] = Y[a_, :ja]
+                    Mb[pa, ia:ia + ja] = md[a_]
+                again = jh < rest
+                mode[p[~again]] = md[~again]
+                sel = np.flatnonzero(again)
+                xs = np.where((jh[sel] == 0)[:, None], xe[sel],
+                              Y[sel, np.maximum(jh[sel] - 1, 0)])
+                p, i, md, wp = p[sel], i[sel] + jh[sel], md[sel], wp[sel]
+        x = Xb[:, e - 1].copy()
+
+    # --- t = 0 -------------------------------------------------------------------------
     u = np.zeros(P)
+    theta_h[:, 0] = pb.theta(x)
+    rate_h[:, 0] = pb.rate(x)
+    if friction:
+        stuck_h[:, 0] = mode == 0
+    y0 = pb.outputs(x, u if frictionless else pb.hub_torque_total(x, u, mode))
+    np.maximum(peak, np.abs(y0), out=peak)
+    if y_hist is not None:
+        y_hist[0] = y0
+    if exact_rq:
+        rq_meas = pb.outputs(x, np.zeros(P))[:, i_rq]
     d = np.zeros(P)
-    record(0, u, u)
-    j = 0
+    D_b = pb.D if shared else pb.D[:, None, :]
     ref_all = [np.asarray(v, float) for v in reference.at(np.arange(K) * config.dt)]
     for k in range(K):
-        # --- measure and compute the control at t_k -------------------------------------
-        theta_m = quantize(pb.theta(x), sens.encoder_resolution)
+        j0 = k * m_sub
+        # --- measure and compute the control at t_k (the state just recorded) ------------
+        theta_m = quantize(theta_h[:, j0], sens.encoder_resolution)
         if sens.rate is not None:
             rate_m, rate_state = sens.rate.step(rate_state, theta_m)
         else:
-            rate_m = pb.rate(x)
-        if has_rq and sens.gauge is None and sens.gauge_noise == 0:
-            rq_meas = rq_of(x, w_tot)
+            rate_m = rate_h[:, j0].copy()
         ref = tuple(v[k] for v in ref_all)
         u_cmd = _controller(gains, ref, theta_m, rate_m, rq_meas)
         u = np.clip(u_cmd, -config.u_max, config.u_max)
-        if config.disturbance_sigma > 0:
-            d = config.disturbance_sigma * rng.standard_normal(P)
+        if n_rand:
+            if k % chunk == 0:
+                rand = rng.standard_normal((min(chunk, K - k), n_rand, P_rand))
+            rr = rand[k % chunk]
+            if n_d:
+                d = config.disturbance_sigma * rr[0]
         w = u + d
         if friction:
             rest = np.flatnonzero(mode == 0)
             if rest.size:
                 check_stick_at_rest(rest, w)
         # --- propagate over the control period in exact substeps ------------------------
-        for _ in range(m_sub):
-            t0 = j * h
+        i = 0
+        while i < m_sub:
+            t0 = (j0 + i) * h
             while imp_i < len(impulses) and impulses[imp_i][0] < t0 + h - 1e-12:
                 x += impulses[imp_i][1] * pb.impulse
                 if friction:
                     r_now = pb.rate(x)
-                    mode = np.where(r_now > 0, 1.0, np.where(r_now < 0, -1.0, 0.0))
+                    mode[:] = np.where(r_now > 0, 1.0, np.where(r_now < 0, -1.0, 0.0))
                     check_stick_at_rest(np.flatnonzero(mode == 0), w)
                 imp_i += 1
-            x_sl = pb.step_slide(x, w - mode * c1)
-            if friction:
-                x_start = x
-                x_new = np.where((mode == 0)[:, None], pb.step_stuck(x_start), x_sl)
-                r_new = pb.rate(x_new)
-                lam_new = pb.holding_torque(x_new, w)
-                hit = np.flatnonzero(((mode != 0) & (r_new * mode < 0))
-                                     | ((mode == 0) & (np.abs(lam_new) > c1)))
-                for p in hit:
-                    x_new[p], mode[p], ne = _resolve_events(
-                        pb.member(p), x_start[p], float(mode[p]), float(w[p]), h,
-                        config.max_events, t0)
-                    events += ne
-                x = x_new
-            else:
-                x = x_sl
-            j += 1
-            w_tot = total_torque(w)
-            if has_rq and (sens.gauge is not None or sens.gauge_noise > 0):
-                rq_true = rq_of(x, w_tot)
-                rq_s = rq_true + (sens.gauge_noise * rng.standard_normal(P)
-                                  if sens.gauge_noise > 0 else 0.0)
+            e = i + 1  # the segment runs to the next substep an impulse hits
+            while e < m_sub and not (imp_i < len(impulses)
+                                     and impulses[imp_i][0] < (j0 + e) * h + h - 1e-12):
+                e += 1
+            advance(i, e, w, j0)
+            i = e
+        # --- record the period's substeps -------------------------------------------------
+        blk = slice(j0 + 1, j0 + 1 + m_sub)
+        r_b = vdb(pb.c_rate, Xb)
+        theta_h[:, blk] = vdb(pb.c_theta, Xb)
+        rate_h[:, blk] = r_b
+        torque_h[:, blk] = u[:, None]
+        if friction:
+            stuck_h[:, blk] = Mb == 0
+        Cx = ((Xb2.reshape(-1, n) @ pb.C.T).reshape(P, m_sub, -1) if shared
+              else np.matmul(Xb, pb.C.transpose(0, 2, 1)))
+        if frictionless:
+            y = Cx + w[:, None, None] * D_b
+        else:
+            w_tot = np.where(Mb == 0, -vdb(pb.hold, Xb), w[:, None] - Mb * col(c1) - col(c2) * r_b)
+            y = Cx + w_tot[:, :, None] * D_b
+        np.maximum(peak, np.abs(y).max(axis=1) if m_sub > 1 else np.abs(y[:, 0]), out=peak)
+        if y_hist is not None:
+            y_hist[blk] = y.transpose(1, 0, 2)
+        if exact_rq:
+            rq_meas = y[:, -1, i_rq].copy()
+        elif run_gauge:
+            for i in range(m_sub):
+                rq_s = y[:, i, i_rq] + (sens.gauge_noise * rr[n_d + i] if gauge_noise else 0.0)
                 if sens.gauge is not None:
                     rq_meas, gauge_state = sens.gauge.step(gauge_state, rq_s)
                 else:
                     rq_meas = rq_s
-            record(j, w, u)
     outs = ({name: y_hist[:, :, i].T.copy() for i, name in enumerate(names)}
             if y_hist is not None else {})
     peaks = {name: peak[:, i] for i, name in enumerate(names)}
