@@ -26,6 +26,7 @@ bench: $(BIN)/slewopt
 	$(BIN)/python bench/bench_surfaces.py
 	$(BIN)/python bench/bench_mintime.py 20
 	$(BIN)/python bench/bench_loop.py
+	$(BIN)/python bench/bench_tune.py --quick
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

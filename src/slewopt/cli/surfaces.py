@@ -86,6 +86,9 @@ def run(args) -> int:
         jb = s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
         mu = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start), alpha,
                         u_max, g, jb, rate=args.mu_rate)
+        mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
+                             alpha[[0, -1]], np.array([m.torque_limit]), g, jb,
+                             rate=args.mu_rate).mu_max[:, 0]
         if args.plot_mu:
             mu.plot(args.plot_mu, torque_unit=un.torque, torque_scale=to_display(1.0, un.torque))
     summary = {
@@ -99,6 +102,8 @@ def run(args) -> int:
     if mu is not None:
         summary["mu_max_deg_s"] = np.degrees(mu.mu_max)
         summary["mu_gains"] = [float(v) for v in args.mu_gains.split(",")]
+        summary["mu_max_at_torque_limit_deg_s"] = {"alpha_0": float(np.degrees(mu_line[0])),
+                                                   "alpha_max": float(np.degrees(mu_line[1]))}
     if args.json:
         print(dumps(summary))
         return 0
@@ -116,9 +121,8 @@ def run(args) -> int:
           f"10-90 % range {q[0]:.3g} to {q[2]:.3g}")
     if mu is not None:
         md = np.degrees(mu.mu_max)
-        j = int(np.argmin(np.abs(u_max - m.torque_limit)))
-        col = md[:, j]
+        col = np.degrees(mu_line)
         print(f"  Fig 7, gains {args.mu_gains}: max mu from {md.min():.3g} to {md.max():.3g} "
-              f"deg/s; at u_max = {u_max[j] * e_scale:.4g} {un.torque}: {col[0]:.3g} deg/s at "
-              f"alpha = 0, {col[-1]:.3g} at alpha = {alpha[-1]:g}")
+              f"deg/s; at u_max = {m.torque_limit * e_scale:.4g} {un.torque}: {col[0]:.3g} "
+              f"deg/s at alpha = 0, {col[1]:.3g} at alpha = {alpha[-1]:g}")
     return 0
