@@ -151,3 +151,21 @@ def test_robustness_plants_give_the_worst_case(case):
     assert np.any(worse)
     np.testing.assert_array_equal(c.violations(met)["overshoot"] > 0, worse)
     assert np.all(Constraints(max_overshoot=c.max_overshoot).violations(met)["overshoot"] <= 0)
+
+
+def test_inconsistent_inputs_are_refused(case):
+    with pytest.raises(ValueError, match="worst_case: needs robust"):
+        Constraints(max_overshoot=0.1, worst_case=True).violations(
+            evaluate(case, np.array([[1.0, 2.0, 0.0]])))
+    other = rigid_reference(case.shape.profile(0.1, 0.3), 0.0)
+    with pytest.raises(ValueError, match="never flown"):
+        TuningCase(case.plant, case.config, other, case.x0, 0.0, SLEW, shape=case.shape)
+    with pytest.raises(ValueError, match="rate"):
+        ShapeFamily(SLEW, I_DESIGN, mu_rate=0.0)
+    with pytest.raises(ValueError, match="one per member"):
+        simulate_loop(case.plant, ReferenceBatch((case.shape.profile(0.2, 0.3),), 0.0),
+                      np.array([[1.0, 2.0, 0.0], [1.0, 1.0, 0.0]]), case.x0, case.config)
+    from slewopt.design.sampled import critical_damping
+
+    with pytest.raises(ValueError, match="tol"):
+        critical_damping(case.plant.modal, np.array([1.0, 1.0, 0.0]), 100.0, tol=0.0)

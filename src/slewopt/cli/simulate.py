@@ -93,7 +93,8 @@ def run(args) -> int:
                              duration=args.duration, band_fraction=args.band)
     met = result.metrics.member(0)
     cfg = result.config
-    if args.ideal:
+    continuous = args.ideal and args.plant == "linear"  # the nonlinear ideal run is sampled
+    if continuous:
         poles = np.linalg.eigvals(closed_loop_matrix(modal, gains))
         flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
         loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
@@ -123,8 +124,8 @@ def run(args) -> int:
         if np.isfinite(met["peak_root_moment"]) else None,
         "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
         if np.isfinite(met["peak_tip_deflection"]) else None,
-        ("saturation_switches" if args.ideal else "bearing_events"): result.history.events,
-        ("continuous_loop" if args.ideal else "sampled_loop"): loop,
+        ("saturation_switches" if continuous else "bearing_events"): result.history.events,
+        ("continuous_loop" if continuous else "sampled_loop"): loop,
         "units": {"peak_torque": u.torque, "residual_energy": u.torque,
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length},
     }
@@ -151,7 +152,7 @@ def run(args) -> int:
     if d["peak_root_moment"] is not None:
         rows.append([f"peak root moment [{u.torque}]", f"{d['peak_root_moment']:.1f}"])
         rows.append([f"peak tip deflection [{u.length}]", f"{d['peak_tip_deflection']:.3f}"])
-    if args.ideal:
+    if continuous:
         rows.append(["continuous loop: largest pole real part [1/s]",
                      f"{loop['max_real_part']:.4g}" + ("" if loop["stable"] else " UNSTABLE")])
     else:

@@ -8,7 +8,6 @@ import numpy as np
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.design.sweeps import mu_surface
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
-from slewopt.problem.spec import HubBeamStructure
 from slewopt.problem.units import to_display
 from slewopt.references.response import final_states
 from slewopt.references.surfaces import profile_surfaces
@@ -82,8 +81,7 @@ def run(args) -> int:
         g = np.array(parse_gains(args.mu_gains, "II", un.torque))
         if not g[1] > 0:
             raise ValueError(f"--mu-gains = {args.mu_gains!r}: g2 must be > 0 (Eq 22)")
-        s = problem.structure
-        jb = s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
+        jb = problem.beam_inertia
         mu = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start), alpha,
                         u_max, g, jb, rate=args.mu_rate)
         mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),

@@ -24,7 +24,6 @@ from slewopt.design.validate import validate_design
 from slewopt.loop.experiment import loop_config, make_reference, plant_problem
 from slewopt.loop.plant import FrictionPlant
 from slewopt.model import build_model, truncate
-from slewopt.problem.spec import HubBeamStructure
 from slewopt.problem.units import to_display
 
 
@@ -38,7 +37,8 @@ def register(sub) -> None:
                    help="what to minimize (default: the problem's [tuning] objective, else "
                    "settling_time)")
     p.add_argument("--max-overshoot", type=float, default=None, metavar="DEG",
-                   help="overshoot bound (default: the problem's [tuning], else none)")
+                   help="overshoot bound in the problem's angle unit, deg for tamu1991 "
+                   "(default: the problem's [tuning], else none)")
     p.add_argument("--max-settling", type=float, default=None, metavar="S",
                    help="settling-time bound (default: the problem's [tuning], else none)")
     p.add_argument("--max-saturation", type=float, default=None, metavar="S",
@@ -67,8 +67,9 @@ def register(sub) -> None:
                    help="law II: u_max search range, torque unit (default: 0.5 to 1 x the "
                    "torque limit; never above it)")
     p.add_argument("--max-mu", type=float, default=None, metavar="DEG_S",
-                   help="law II: bound on max mu(t) of Eq 22 along the reference [deg/s] "
-                   "(default: the problem's [tuning], else none)")
+                   help="law II: bound on max mu(t) of Eq 22 along the reference, the "
+                   "problem's angle unit per second, deg/s for tamu1991; computed on the "
+                   "paper's model as Fig 7 (default: the problem's [tuning], else none)")
     p.add_argument("--robust", action="store_true",
                    help="also fly every candidate on four corners of the [uncertainty] box "
                    "(robust_* objectives, Pareto front against robustness)")
@@ -150,29 +151,40 @@ def _shape_options(args, problem, k: float):
 
 def _constraints(args, problem) -> Constraints:
     """Command-line bounds, else the problem file's ``[tuning]`` ones (unless
-    ``--no-constraints``)."""
+    ``--no-constraints``). Command-line angles are in the problem's angle unit (deg for
+    tamu1991; the displacement unit for translation problems), per second for ``--max-mu``."""
     t = problem.tuning
+    k_ang = 1.0 / to_display(1.0, problem.units.angle)
 
-    def pick(flag, from_file, convert=float):
+    def pick(flag, from_file, scale=1.0):
         if flag is not None:
-            return convert(flag)
+            return float(flag) * scale
         return None if args.no_constraints else from_file
 
     if args.law != "II" and args.max_mu is None:
         max_mu = None  # a file bound on mu means nothing for law I
     else:
-        max_mu = pick(args.max_mu, t.max_mu, math.radians)
+        max_mu = pick(args.max_mu, t.max_mu, k_ang)
+    if args.min_margin is not None:
+        if not 0 <= args.min_margin < 1:
+            raise ValueError(f"--min-margin = {args.min_margin!r}: must be in [0, 1) (1 - the "
+                             "sampled loop's spectral radius)")
+        margin = args.min_margin
+    else:
+        margin = 1e-3 if args.no_constraints else t.min_stability_margin
     return Constraints(
-        max_overshoot=pick(args.max_overshoot, t.max_overshoot, math.radians),
+        max_overshoot=pick(args.max_overshoot, t.max_overshoot, k_ang),
         max_settling=pick(args.max_settling, t.max_settling),
         max_saturation=pick(args.max_saturation, t.max_saturation),
-        min_stability_margin=(args.min_margin if args.min_margin is not None
-                              else t.min_stability_margin),
-        max_mu=max_mu, worst_case=args.worst_case)
+        min_stability_margin=margin, max_mu=max_mu, worst_case=args.worst_case)
 
 
-def _case(problem, args, alpha, u_ref, *, ideal: bool, robust: bool) -> TuningCase:
-    """The nominal plant, loop and reference a candidate is flown on (and the corners)."""
+def _case(problem, args, alpha, u_ref, *, ideal: bool, robust: bool,
+          model_problem=None) -> TuningCase:
+    """The nominal plant, loop and reference a candidate is flown on (and the corners).
+
+    ``model_problem``: the problem whose structure is the paper's model (Eqs 5), on which mu
+    of Eq 22 is computed, as for Fig 7 (default: the plant)."""
     modal = truncate(build_model(problem, args.elements), args.modes)
     config = loop_config(problem, ideal=ideal, seed=args.seed)
     e = problem.experiment
@@ -182,9 +194,11 @@ def _case(problem, args, alpha, u_ref, *, ideal: bool, robust: bool) -> TuningCa
     ref = make_reference(problem, modal, args.law, config, alpha=alpha, u_max=u_ref)
     shape = None
     if args.law == "II":
-        s = problem.structure
-        jb = s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
-        shape = ShapeFamily(m.angle, problem.design_inertia, m.start, jb, alpha, u_ref)
+        jb = problem.beam_inertia
+        paper = None if model_problem is None else truncate(
+            build_model(model_problem, args.elements), args.modes)
+        shape = ShapeFamily(m.angle, problem.design_inertia, m.start, jb, alpha, u_ref,
+                            model=paper)
     corners: tuple[FrictionPlant, ...] = ()
     if robust:
         plants = []
@@ -226,23 +240,35 @@ def _save(stem: str, res, val) -> None:
 
 def run(args) -> int:
     """Tune, validate and report."""
-    base = _with_damping(load(args), args.damping)
-    problem = plant_problem(base, ideal=args.ideal)
-    realistic = plant_problem(base) if args.damping is None else _with_damping(
-        plant_problem(base), args.damping)
+    base = load(args)
+    problem = _with_damping(plant_problem(base, ideal=args.ideal), args.damping)
+    realistic = _with_damping(plant_problem(base), args.damping)
     u = problem.units
     k = 1.0 / to_display(1.0, u.torque)
     umax = problem.maneuver.torque_limit
     alpha, u_ref, u_rng = _shape_options(args, problem, k)
     if args.worst_case and not args.robust:
         raise ValueError("--worst-case: only with --robust")
-    g1_max = args.g1_max * k if args.g1_max else 10 * umax
-    g2_max = args.g2_max * k if args.g2_max else 5 * umax
+    if args.gains is not None:
+        search_only = [f for f, on in (("--tune-alpha", args.tune_alpha),
+                                       ("--tune-umax", args.tune_umax),
+                                       ("--tune-g3", args.tune_g3),
+                                       ("--g1-max", args.g1_max is not None),
+                                       ("--g2-max", args.g2_max is not None)) if on]
+        if search_only:
+            raise ValueError(f"{', '.join(search_only)}: search options, not for --gains "
+                             "(which evaluates and validates the given design)")
+    for flag, value in (("--g1-max", args.g1_max), ("--g2-max", args.g2_max)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{flag} = {value!r}: must be a finite number > 0")
+    g1_max = args.g1_max * k if args.g1_max is not None else 10 * umax
+    g2_max = args.g2_max * k if args.g2_max is not None else 5 * umax
     box = GainBox(g1=(0.0, g1_max), g2=(0.0, g2_max), g3=(-3.5, 4.0) if args.tune_g3 else None,
                   alpha=(0.0, 0.24) if args.tune_alpha else None, u_ref=u_rng)
     cons = _constraints(args, problem)
     args.objective = args.objective or problem.tuning.objective
-    case = _case(problem, args, alpha, u_ref, ideal=args.ideal, robust=args.robust)
+    case = _case(problem, args, alpha, u_ref, ideal=args.ideal, robust=args.robust,
+                 model_problem=base)
 
     def progress(msg: str) -> None:
         print(f"[tune] {msg}", file=sys.stderr, flush=True)
@@ -265,7 +291,8 @@ def run(args) -> int:
                           constraints=dataclasses.replace(cons, min_stability_margin=None,
                                                           max_mu=None, worst_case=False),
                           alpha=a_win, u_ref=u_win)
-    d = _report(problem, args, res, val, u)
+    d = _report(problem, args, res, val, u, 1 + len(case.robust_plants),
+                realistic.structure.damping_ratio)
     if args.save:
         _save(args.save, res, val)
     if args.plot:
@@ -280,8 +307,12 @@ def run(args) -> int:
     return 0
 
 
-def _report(problem, args, res, val, u) -> dict:
+def _report(problem, args, res, val, u, n_plants: int = 1,
+            val_damping: float | None = None) -> dict:
     gs = to_display(1.0, u.torque)
+
+    def ang(v: float) -> float:  # deg for rotation problems (the key names say so)
+        return to_display(v, u.angle)
 
     def gains_of(g) -> list[float]:
         return [float(g[0]) * gs, float(g[1]) * gs, float(g[2])]
@@ -289,7 +320,7 @@ def _report(problem, args, res, val, u) -> dict:
     summary = val.summary()
     settle = summary["settling_time"]["p95"]
     em = res.evaluated_metrics
-    metrics = {"overshoot_deg": math.degrees(res.metrics["overshoot"]),
+    metrics = {"overshoot_deg": ang(res.metrics["overshoot"]),
                "settling_time_s": res.metrics["settling_time"],
                "stability_margin": res.metrics["stability_margin"],
                "residual_energy": to_display(res.metrics["residual_energy"], u.torque)}
@@ -297,9 +328,9 @@ def _report(problem, args, res, val, u) -> dict:
         if key in res.metrics:
             metrics[f"{key}_s"] = res.metrics[key]
     if "mu_max" in res.metrics:
-        metrics["mu_max_deg_s"] = math.degrees(res.metrics["mu_max"])
+        metrics["mu_max_deg_s"] = ang(res.metrics["mu_max"])
     if "robust_overshoot" in res.metrics:
-        metrics["robust_overshoot_deg"] = math.degrees(res.metrics["robust_overshoot"])
+        metrics["robust_overshoot_deg"] = ang(res.metrics["robust_overshoot"])
 
     def front(first: str, second: str, scale: float, name: str) -> list[dict]:
         return [{"gains": gains_of(res.evaluated[i]),
@@ -317,11 +348,14 @@ def _report(problem, args, res, val, u) -> dict:
         "metrics": metrics,
         "validation": {
             "draws": val.draws,
-            "p95_overshoot_deg": math.degrees(summary["overshoot"]["p95"]),
+            "p95_overshoot_deg": ang(summary["overshoot"]["p95"]),
             "p95_settling_time_s": None if not np.isfinite(settle) else settle,
-            "median_residual_angle_deg": math.degrees(summary["residual_angle"]["median"]),
+            "median_residual_angle_deg": ang(summary["residual_angle"]["median"]),
             "fraction_meeting": val.fraction_meeting, "verdict": val.verdict},
-        "evaluations": res.evaluations, "seconds": res.seconds,
+        "evaluations": res.evaluations, "simulations": res.evaluations * n_plants,
+        "seconds": res.seconds,
+        "plant_damping_ratio": problem.structure.damping_ratio,
+        "validation_damping_ratio": val_damping,
         "pareto": front("settling_time", "residual_energy", gs, "residual_energy"),
     }
     if "robust_settling_time" in em:
@@ -332,8 +366,10 @@ def _report(problem, args, res, val, u) -> dict:
 
 def _print(problem, args, res, val, d, u) -> None:
     what = "given gains" if args.gains else f"tuned for {args.objective}"
-    print(f"{problem.name}: law {args.law} {what} "
-          f"({res.evaluations} simulations, {res.seconds:.1f} s)")
+    sims = (f"{res.evaluations} simulations" if d["simulations"] == res.evaluations else
+            f"{res.evaluations} candidates on {d['simulations'] // res.evaluations} plants, "
+            f"{d['simulations']} simulations")
+    print(f"{problem.name}: law {args.law} {what} ({sims}, {res.seconds:.1f} s)")
     g = d["gains"]
     print(f"  gains          {g[0]:.1f}, {g[1]:.1f}, {g[2]:.2f} "
           f"({u.torque}/rad, {u.torque}*s/rad, -)")

@@ -128,6 +128,11 @@ def critical_damping(modal: ModalModel, gains: np.ndarray, sample_rate: float,
     By construction the returned value is stable and ``value - tol`` is not (stability need not
     be monotone in ``zeta`` in general; it is for a lightly damped mode destabilized by lag).
     """
+    if not 0 < zeta_max < 1:
+        raise ValueError(f"zeta_max = {zeta_max!r}: must be in (0, 1)")
+    if not 0 < tol < zeta_max:
+        raise ValueError(f"tol = {tol!r}: must be in (0, zeta_max = {zeta_max!r})")
+
     def stable(zeta: float) -> bool:
         return sampled_loop_stability(with_damping(modal, zeta), gains, sample_rate,
                                       rate_filter, delay=delay).stable

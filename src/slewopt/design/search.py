@@ -25,7 +25,7 @@ import numpy as np
 import scipy.optimize
 
 from slewopt.design.sampled import sampled_loop_stability
-from slewopt.design.sweeps import tracking_deltas
+from slewopt.design.sweeps import MU_RATE, mu_max, mu_times, tracking_deltas
 from slewopt.loop.laws import G3_LIMIT, Reference, ReferenceBatch
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
@@ -178,7 +178,10 @@ class Constraints:
     def violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Relative violation (> 0 violated) of each active constraint, per candidate."""
         out: dict[str, np.ndarray] = {}
-        robust = self.worst_case and "robust_settling_time" in metrics
+        if self.worst_case and "robust_settling_time" not in metrics:
+            raise ValueError("worst_case: needs robust_overshoot / robust_settling_time "
+                             "(fly the candidates on TuningCase.robust_plants)")
+        robust = self.worst_case
         over = metrics["robust_overshoot" if robust else "overshoot"]
         settle = metrics["robust_settling_time" if robust else "settling_time"]
         if self.max_overshoot is not None:
@@ -245,6 +248,9 @@ class ShapeFamily:
         The nominal shape (used where the search keeps it fixed).
     mu_rate : float
         Sampling rate of mu(t) on ``[0, t_f]`` [Hz].
+    model : ModalModel or None
+        The flexible model whose open-loop response is ``()_r`` of Eq 22 (the paper's Eqs 5,
+        as Fig 7 uses); ``None``: the plant the candidates are flown on.
     """
 
     angle: float
@@ -253,7 +259,14 @@ class ShapeFamily:
     beam_inertia: float = 0.0
     alpha: float = 0.2
     u_ref: float = 1.0
-    mu_rate: float = 2000.0
+    mu_rate: float = MU_RATE
+    model: ModalModel | None = None
+
+    def __post_init__(self) -> None:
+        mu_times(1.0, self.mu_rate)  # validates the rate
+        if not (np.isfinite(self.beam_inertia) and self.beam_inertia >= 0):
+            raise ValueError(f"beam_inertia = {self.beam_inertia!r}: must be >= 0")
+        self.profile(self.alpha, self.u_ref)  # validates angle, inertia, alpha, u_ref
 
     def profile(self, alpha: float, u_ref: float) -> TorqueShapedProfile:
         """The rigid profile of one shape."""
@@ -269,16 +282,8 @@ class ShapeFamily:
         """``Delta = ()_r - ()_ref`` of Eq 21 on ``[0, t_f]`` sampled at ``mu_rate``: rows
         angle, rate, root quantity (:func:`~slewopt.design.sweeps.tracking_deltas`)."""
         prof = self.profile(alpha, u_ref)
-        t = np.linspace(0.0, prof.tf, max(int(np.ceil(prof.tf * self.mu_rate)), 2) + 1)
-        return tracking_deltas(modal, prof, self.beam_inertia, t)
-
-
-def mu_max(deltas: np.ndarray, gains: np.ndarray) -> np.ndarray:
-    """``max_t mu(t)`` of Eq 22 for gain rows (inf where ``g2 = 0``)."""
-    g = np.atleast_2d(gains)
-    num = np.max(np.abs(g @ deltas), axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(g[:, 1] > 0, num / np.where(g[:, 1] > 0, g[:, 1], 1.0), np.inf)
+        return tracking_deltas(self.model or modal, prof, self.beam_inertia,
+                               mu_times(prof.tf, self.mu_rate))
 
 
 @dataclass(frozen=True)
@@ -314,6 +319,16 @@ class TuningCase:
     target: float
     shape: ShapeFamily | None = None
     robust_plants: tuple[FrictionPlant, ...] = ()
+
+    def __post_init__(self) -> None:
+        prof = getattr(self.reference, "profile", None)
+        if self.shape is not None and prof is not None:
+            if not (np.isclose(prof.alpha, self.shape.alpha, rtol=0, atol=1e-12)
+                    and np.isclose(prof.u_max, self.shape.u_ref, rtol=1e-12)):
+                raise ValueError(f"reference (alpha {prof.alpha!r}, u_max {prof.u_max!r}) is not "
+                                 f"the shape's nominal one (alpha {self.shape.alpha!r}, u_ref "
+                                 f"{self.shape.u_ref!r}): the reported t_f and mu would "
+                                 "describe a reference never flown")
 
     def available(self) -> tuple[str, ...]:
         """The objectives this case can evaluate."""

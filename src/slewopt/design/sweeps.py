@@ -22,7 +22,17 @@ from slewopt.model.modal import ModalModel
 from slewopt.references.profile import Profile
 from slewopt.references.response import open_loop_response
 
-__all__ = ["MuSurface", "mu_surface", "tracking_deltas"]
+__all__ = ["MU_RATE", "MuSurface", "mu_max", "mu_surface", "mu_times", "tracking_deltas"]
+
+#: Samples per second along a reference where max mu is taken (Fig 7 and the search alike).
+MU_RATE = 1000.0
+
+
+def mu_times(tf: float, rate: float = MU_RATE) -> np.ndarray:
+    """The grid on ``[0, tf]`` that ``max mu`` is taken on."""
+    if not (np.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate = {rate!r}: must be a finite number > 0 [Hz]")
+    return np.linspace(0.0, tf, max(int(np.ceil(tf * rate)), 2) + 1)
 
 
 def tracking_deltas(modal: ModalModel, profile: Profile, beam_inertia: float,
@@ -43,9 +53,12 @@ def tracking_deltas(modal: ModalModel, profile: Profile, beam_inertia: float,
                       d_rq])
 
 
-def _mu_max(deltas: np.ndarray, gains: np.ndarray) -> float:
-    g = np.asarray(gains, float)
-    return float(np.max(np.abs(g @ deltas)) / g[1])
+def mu_max(deltas: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """``max_t mu(t)`` of Eq 22 for gain rows ``[g1, g2, g3]`` (inf where ``g2 = 0``)."""
+    g = np.atleast_2d(np.asarray(gains, float))
+    num = np.max(np.abs(g @ deltas), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(g[:, 1] > 0, num / np.where(g[:, 1] > 0, g[:, 1], 1.0), np.inf)
 
 
 @dataclass(frozen=True)
@@ -80,7 +93,7 @@ class MuSurface:
 
 def mu_surface(modal: ModalModel, make_profile: Callable[[float, float], Profile],
                alpha: np.ndarray, u_max: np.ndarray, gains: np.ndarray, beam_inertia: float,
-               *, rate: float = 1000.0) -> MuSurface:
+               *, rate: float = MU_RATE) -> MuSurface:
     """Sweep ``max mu`` over ``alpha`` x ``u_max`` (Fig 7).
 
     Parameters
@@ -103,14 +116,12 @@ def mu_surface(modal: ModalModel, make_profile: Callable[[float, float], Profile
     if g.shape != (3,) or not np.all(np.isfinite(g)) or not g[1] > 0:
         raise ValueError(f"gains = {gains!r}: need three finite numbers with g2 > 0 (Eq 22 "
                          "divides by g2)")
-    if not rate > 0:
-        raise ValueError(f"rate = {rate!r}: must be > 0")
     alpha = np.asarray(alpha, float)
     u_max = np.asarray(u_max, float)
     out = np.empty((alpha.size, u_max.size))
     for i, a in enumerate(alpha):
         for j, u in enumerate(u_max):
             p = make_profile(float(a), float(u))
-            t = np.linspace(0.0, p.tf, max(int(np.ceil(p.tf * rate)), 2) + 1)
-            out[i, j] = _mu_max(tracking_deltas(modal, p, beam_inertia, t), g)
+            d = tracking_deltas(modal, p, beam_inertia, mu_times(p.tf, rate))
+            out[i, j] = mu_max(d, g)[0]
     return MuSurface(alpha, u_max, out, g, modal.n_modes - 1)

@@ -135,8 +135,7 @@ def make_reference(problem: Problem, modal: ModalModel, law: str, config: LoopCo
     alpha = m.alpha if alpha is None else alpha
     u_ref = m.torque_limit if u_max is None else u_max
     prof = TorqueShapedProfile(m.angle, u_ref, problem.design_inertia, alpha, m.start)
-    s = problem.structure
-    jb = s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
+    jb = problem.beam_inertia
     if law == "II":
         return rigid_reference(prof, jb)
     # Eq 20 tracks the open-loop *flexible* response of a model; for it to end at the target

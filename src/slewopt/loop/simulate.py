@@ -788,6 +788,9 @@ def simulate_loop(
         rq_meas = pb.outputs(x, np.zeros(P))[:, i_rq]
     d = np.zeros(P)
     D_b = pb.D if shared else pb.D[:, None, :]
+    n_ref = len(reference) if hasattr(reference, "profiles") else None
+    if n_ref is not None and n_ref != P:
+        raise ValueError(f"reference batch of {n_ref} profiles for {P} members: one per member")
     ref_all = [np.asarray(v, float) for v in reference.at(np.arange(K) * config.dt)]
     for k in range(K):
         j0 = k * m_sub

@@ -346,6 +346,13 @@ class Problem:
     tuning: Tuning = field(default_factory=Tuning)
 
     @property
+    def beam_inertia(self) -> float:
+        """``J_b = rho (l^3 - lo^3) / 3 + m l^2`` of one beam about the hub, the rigid root
+        quantity's factor ``(lo S0 - M0)_ref = J_b theta''`` (0 for lumped systems)."""
+        s = self.structure
+        return s.beams.inertia_about_hub if isinstance(s, HubBeamStructure) else 0.0
+
+    @property
     def design_inertia(self) -> float:
         """Inertia used for the reference maneuver and gains [kg m^2]."""
         if self.design.inertia is None:
