@@ -75,3 +75,27 @@ def test_tune_command_validates_given_gains(capsys, tmp_path):
     assert code == 0
     d = json.loads(capsys.readouterr().out)
     assert d["gains"] == pytest.approx([0.4, 1.2, 0.0]) and d["evaluations"] == 1
+
+
+def test_a_tuned_design_meets_its_constraints_in_validation(two_mass):
+    """Search with a constraint, then fly the winner over the plant draws: with a margin
+    against the draws' spread, every draw meets the bound (and the report says so)."""
+    from slewopt.design.search import GainBox, TuningCase, tune_gains
+    from slewopt.loop.experiment import loop_config, make_reference
+    from slewopt.loop.plant import FrictionPlant
+    from slewopt.model import build_model, truncate
+
+    p = dataclasses.replace(two_mass, uncertainty=Uncertainty(stiffness=0.05))
+    modal = truncate(build_model(p), 1)
+    cfg = loop_config(p, duration=15.0)
+    case = TuningCase(FrictionPlant(modal), cfg, make_reference(p, modal, "I", cfg),
+                      modal.rest_state(0.0), 0.0, p.maneuver.final)
+    bound = 0.05
+    res = tune_gains(case, GainBox(g1=(0.05, 2.0), g2=(0.05, 4.0)), objective="settling_time",
+                     constraints=Constraints(max_overshoot=0.5 * bound), seed=0, popsize=4,
+                     maxiter=4)
+    assert res.constraints_met and res.metrics["overshoot"] <= 0.5 * bound
+    v = validate_design(p, "I", res.gains, draws=30, seed=2, n_flexible=1, duration=15.0,
+                        constraints=Constraints(max_overshoot=bound))
+    assert v.fraction_meeting["overshoot"] == 1.0 and v.verdict == "pass"
+    assert np.max(v.metrics["overshoot"]) <= bound

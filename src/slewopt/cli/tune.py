@@ -76,6 +76,9 @@ def register(sub) -> None:
     p.add_argument("--worst-case", action="store_true",
                    help="with --robust: check overshoot and settling on the worst corner")
     p.add_argument("--draws", type=int, default=100, metavar="N")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="length of every run [s] (default: experiment.duration); the "
+                   "residual vibration energy is measured at its end")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--modes", type=int, default=6, metavar="N")
     p.add_argument("--elements", type=int, default=12, metavar="NE")
@@ -186,7 +189,7 @@ def _case(problem, args, alpha, u_ref, *, ideal: bool, robust: bool,
     ``model_problem``: the problem whose structure is the paper's model (Eqs 5), on which mu
     of Eq 22 is computed, as for Fig 7 (default: the plant)."""
     modal = truncate(build_model(problem, args.elements), args.modes)
-    config = loop_config(problem, ideal=ideal, seed=args.seed)
+    config = loop_config(problem, ideal=ideal, seed=args.seed, duration=args.duration)
     e = problem.experiment
     plant = FrictionPlant(modal, 0.0 if ideal else e.friction_coulomb,
                           0.0 if ideal else e.friction_viscous)
@@ -258,7 +261,8 @@ def run(args) -> int:
         if search_only:
             raise ValueError(f"{', '.join(search_only)}: search options, not for --gains "
                              "(which evaluates and validates the given design)")
-    for flag, value in (("--g1-max", args.g1_max), ("--g2-max", args.g2_max)):
+    for flag, value in (("--g1-max", args.g1_max), ("--g2-max", args.g2_max),
+                        ("--duration", args.duration)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ValueError(f"{flag} = {value!r}: must be a finite number > 0")
     g1_max = args.g1_max * k if args.g1_max is not None else 10 * umax
@@ -290,7 +294,7 @@ def run(args) -> int:
                           n_flexible=args.modes, n_elements=args.elements,
                           constraints=dataclasses.replace(cons, min_stability_margin=None,
                                                           max_mu=None, worst_case=False),
-                          alpha=a_win, u_ref=u_win)
+                          alpha=a_win, u_ref=u_win, duration=args.duration)
     d = _report(problem, args, res, val, u, 1 + len(case.robust_plants),
                 realistic.structure.damping_ratio)
     if args.save:
@@ -351,6 +355,7 @@ def _report(problem, args, res, val, u, n_plants: int = 1,
             "p95_overshoot_deg": ang(summary["overshoot"]["p95"]),
             "p95_settling_time_s": None if not np.isfinite(settle) else settle,
             "median_residual_angle_deg": ang(summary["residual_angle"]["median"]),
+            "p95_residual_energy": to_display(summary["residual_energy"]["p95"], u.torque),
             "fraction_meeting": val.fraction_meeting, "verdict": val.verdict},
         "evaluations": res.evaluations, "simulations": res.evaluations * n_plants,
         "seconds": res.seconds,
@@ -379,6 +384,9 @@ def _print(problem, args, res, val, d, u) -> None:
               f"t_f {mt['maneuver_time_s']:.3f} s, max mu {mt['mu_max_deg_s']:.3f} deg/s")
     print(f"  nominal        overshoot {mt['overshoot_deg']:.2f} deg, settling "
           f"{mt['settling_time_s']:.2f} s, sampled-loop margin {mt['stability_margin']:.4f}")
+    dur = args.duration if args.duration is not None else problem.experiment.duration
+    print(f"  vibration      residual energy at {dur:g} s {mt['residual_energy']:.3e} {u.torque}"
+          f", p95 over the draws {d['validation']['p95_residual_energy']:.3e}")
     if "robust_settling_time_s" in mt:
         print(f"  worst corner   overshoot {mt['robust_overshoot_deg']:.2f} deg, settling "
               f"{mt['robust_settling_time_s']:.2f} s (of {1 + len(corner_factors(problem))} "
