@@ -16,6 +16,7 @@ demo: $(BIN)/slewopt
 	$(BIN)/slewopt modes problems/tamu1991.toml --modes 8
 	$(BIN)/slewopt mintime problems/tamu1991.toml --modes 2
 	$(BIN)/slewopt compare problems/tamu1991.toml
+	$(BIN)/slewopt simulate problems/tamu1991.toml --law II
 
 test: $(BIN)/slewopt
 	$(BIN)/ruff check .

@@ -17,7 +17,7 @@ import scipy.linalg
 import scipy.signal
 
 from slewopt.loop.sensors import DigitalFilter
-from slewopt.model.modal import ModalModel, with_damping
+from slewopt.model.modal import ModalModel, hub_rows, with_damping
 
 __all__ = ["SampledStability", "critical_damping", "sampled_loop_stability"]
 
@@ -78,15 +78,8 @@ def sampled_loop_stability(modal: ModalModel, gains: np.ndarray, sample_rate: fl
     aug[:n, n] = modal.B[:, 0]
     E = scipy.linalg.expm(aug * T)
     Phi, Gam = E[:n, :n], E[:n, n]
-    k = modal.n_modes
-    a = modal.Phi.T @ modal.model.slewed
-    c_th = np.concatenate([a, np.zeros(k)])
-    c_r = np.concatenate([np.zeros(k), a])
-    if "root_quantity" in modal.output_names:
-        i = modal.output_index("root_quantity")
-        c_rq, d_rq = modal.C[i], float(modal.D[i, 0])
-    else:
-        c_rq, d_rq = np.zeros(n), 0.0
+    rows = hub_rows(modal)
+    c_th, c_r, c_rq, d_rq = rows.theta, rows.rate, rows.rq, rows.d_rq
     if rate_filter is not None:
         Af, Bf, Cf, Df = scipy.signal.tf2ss(rate_filter.b, rate_filter.a)
         Bf, Cf, Df = Bf[:, 0], Cf[0], float(Df[0, 0])

@@ -67,7 +67,7 @@ from scipy.integrate import solve_ivp
 
 from slewopt.loop.laws import Gains, Reference
 from slewopt.loop.simulate import SimulationError, SimulationHistory
-from slewopt.model.modal import ModalModel
+from slewopt.model.modal import ModalModel, hub_rows
 from slewopt.references.response import (
     open_loop_response,
     propagate_autonomous,
@@ -222,8 +222,9 @@ def _exact_pieces(ref: Reference, design: ModalModel, horizon: float) -> list[_P
     prof = ref.profile
     A, B = np.asarray(design.A, float), np.asarray(design.B[:, 0], float)
     nd = A.shape[0]
+    hub = hub_rows(design)
     rows = [_output_rows(design, "theta", "position"), _output_rows(design, "rate"),
-            _output_rows(design, "root_quantity")]
+            (hub.rq, hub.d_rq)]
     segs = [s for s in prof.segments() if s.t0 < horizon]
     starts = [s.t0 for s in segs] + ([prof.tf] if prof.tf < horizon else [])
     x_at = open_loop_response(design, prof, times=np.array(starts)).x
@@ -680,10 +681,8 @@ def simulate_continuous(
     else:
         raise ValueError(f"x0 has shape {x0.shape}: need ({n},) or (batch, {n}) with one gain "
                          "row or one per member")
-    a = modal.Phi.T @ modal.model.slewed
-    zeros = np.zeros(modal.n_modes)
-    c_th, c_w = np.concatenate([a, zeros]), np.concatenate([zeros, a])
-    c_rq, d_rq = _output_rows(modal, "root_quantity")
+    hub = hub_rows(modal)
+    c_th, c_w, c_rq, d_rq = hub.theta, hub.rate, hub.rq, hub.d_rq
     den = 1.0 + g[:, 2] * d_rq
     if np.any(den <= 0):
         i = int(np.argmin(den))
@@ -714,13 +713,11 @@ def simulate_continuous(
 def closed_loop_matrix(modal: ModalModel, gains: Gains | ArrayLike) -> np.ndarray:
     """``A + B K`` of the unsaturated continuous law (its eigenvalues: the ideal loop's poles)."""
     g = gains.as_array() if isinstance(gains, Gains) else np.asarray(gains, float)
-    a = modal.Phi.T @ modal.model.slewed
-    zeros = np.zeros(modal.n_modes)
-    c_rq, d_rq = _output_rows(modal, "root_quantity")
+    hub = hub_rows(modal)
+    d_rq = hub.d_rq
     den = 1.0 + g[2] * d_rq
     if den <= 0:
         raise ValueError(f"g3 = {g[2]!r}: 1 + g3 D_rq = {den:.6g} <= 0, the law is ill posed")
-    kx = -(g[0] * np.concatenate([a, zeros]) + g[1] * np.concatenate([zeros, a])
-           + g[2] * c_rq) / den
+    kx = -(g[0] * hub.theta + g[1] * hub.rate + g[2] * hub.rq) / den
     return np.asarray(modal.A, float) + np.outer(modal.B[:, 0], kx)
 

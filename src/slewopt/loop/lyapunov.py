@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slewopt.loop.laws import Gains, Reference
-from slewopt.model.modal import ModalModel
+from slewopt.model.modal import ModalModel, hub_rows
 from slewopt.references.profile import Profile
 from slewopt.references.response import open_loop_response, propagate_autonomous
 
@@ -95,15 +95,8 @@ def simulate_law_i_continuous(modal: ModalModel, gains: Gains, x0: np.ndarray, t
     ``u = -(g1 (theta - theta_f) + g2 theta' + g3 rq)`` with ``rq = C x + D u`` solved for u
     (well posed for ``g3 > -4``: ``1 + g3 D > 0``).
     """
-    k = modal.n_modes
-    a = modal.Phi.T @ modal.model.slewed
-    c_th = np.concatenate([a, np.zeros(k)])
-    c_r = np.concatenate([np.zeros(k), a])
-    if "root_quantity" in modal.output_names:
-        i = modal.output_index("root_quantity")
-        c_rq, d_rq = modal.C[i], float(modal.D[i, 0])
-    else:
-        c_rq, d_rq = np.zeros(modal.n_states), 0.0
+    rows = hub_rows(modal)
+    c_th, c_r, c_rq, d_rq = rows.theta, rows.rate, rows.rq, rows.d_rq
     den = 1.0 + gains.g3 * d_rq
     if den <= 0:
         raise ValueError(f"1 + g3 D_rq = {den:.3g} <= 0: the law's algebraic loop is ill posed")
@@ -138,20 +131,6 @@ def mu_history(design: ModalModel, profile: Profile, gains: Gains, beam_inertia:
             if "root_quantity" in design.output_names else 0.0)
     mu = np.abs(gains.g1 * d_th + gains.g2 * d_w + gains.g3 * d_rq) / gains.g2
     return mu, float(np.max(mu))
-
-
-def _hub_rows(modal: ModalModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """``theta = c_th x``, ``theta' = c_w x``, ``rq = c_rq x + d_rq u`` (zero without the
-    output)."""
-    k = modal.n_modes
-    a = modal.Phi.T @ modal.model.slewed
-    z = np.zeros(k)
-    if "root_quantity" in modal.output_names:
-        i = modal.output_index("root_quantity")
-        c_rq, d_rq = np.asarray(modal.C[i], float), float(modal.D[i, 0])
-    else:
-        c_rq, d_rq = np.zeros(modal.n_states), 0.0
-    return np.concatenate([a, z]), np.concatenate([z, a]), c_rq, d_rq
 
 
 def lyapunov_u_tracking(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.ndarray, *,
@@ -191,7 +170,8 @@ def lyapunov_rate_eq19(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.n
     ``rq = C x + D u`` and ``rq_r = C x_r + D u_ref``; exact for the complete discretized model
     when ``x_r`` is the plant's own response to ``u_ref``.
     """
-    c_th, c_w, c_rq, d_rq = _hub_rows(modal)
+    rows = hub_rows(modal)
+    c_th, c_w, c_rq, d_rq = rows.theta, rows.rate, rows.rq, rows.d_rq
     delta = np.asarray(x, float) - np.asarray(x_r, float)
     du = np.asarray(u, float) - np.asarray(u_ref, float)
     a1, a2, a3, _ = _weights(gains, modal.model.n_beams, a1)
@@ -223,7 +203,8 @@ def lyapunov_rate_eq21(modal: ModalModel, gains: Gains, x: np.ndarray, x_r: np.n
     a1 : float
         Scale of U.
     """
-    c_th, c_w, c_rq, d_rq = _hub_rows(modal)
+    rows = hub_rows(modal)
+    c_th, c_w, c_rq, d_rq = rows.theta, rows.rate, rows.rq, rows.d_rq
     x, x_r = np.asarray(x, float), np.asarray(x_r, float)
     u_ref, th_ref, w_ref, rq_ref = (np.asarray(v, float) for v in reference.at(
         np.asarray(t, float)))

@@ -20,9 +20,11 @@ import scipy.linalg
 from slewopt.model.base import Model
 
 __all__ = [
+    "HubRows",
     "ModalBasis",
     "ModalModel",
     "eigh_low_modes",
+    "hub_rows",
     "modal_analysis",
     "scale_frequencies",
     "truncate",
@@ -208,6 +210,44 @@ class ModalModel:
             self.A, self.B, self.C, self.D,
             inputs=["u"], outputs=list(self.output_names), states=states,
         )
+
+
+@dataclass(frozen=True)
+class HubRows:
+    """Rows of the modal state ``x = (eta, eta')`` that give the hub quantities the laws feed back.
+
+    ``theta = theta_row @ x`` and ``theta' = rate @ x`` (the slewed coordinate, ``a = Phi^T
+    slewed``: ``theta = (a, 0)``, ``rate = (0, a)``), and the root quantity ``rq = rq @ x + d_rq
+    u`` (its output row of ``C``, ``D``; zeros if the model has no ``"root_quantity"`` output).
+
+    Attributes
+    ----------
+    theta, rate, rq : ndarray, shape (n_states,)
+        Read-only rows.
+    d_rq : float
+        Feedthrough of the torque into the root quantity.
+    """
+
+    theta: np.ndarray
+    rate: np.ndarray
+    rq: np.ndarray
+    d_rq: float
+
+
+def hub_rows(modal: ModalModel) -> HubRows:
+    """The :class:`HubRows` of ``modal``: angle, rate and root-quantity rows of its state."""
+    k = modal.n_modes
+    a = modal.Phi.T @ modal.model.slewed
+    z = np.zeros(k)
+    if "root_quantity" in modal.output_names:
+        i = modal.output_index("root_quantity")
+        rq, d_rq = np.array(modal.C[i], float), float(modal.D[i, 0])
+    else:
+        rq, d_rq = np.zeros(modal.n_states), 0.0
+    theta, rate = np.concatenate([a, z]), np.concatenate([z, a])
+    for r in (theta, rate, rq):
+        r.setflags(write=False)
+    return HubRows(theta=theta, rate=rate, rq=rq, d_rq=d_rq)
 
 
 def truncate(model: Model, n_flexible: int, basis: ModalBasis | None = None) -> ModalModel:
