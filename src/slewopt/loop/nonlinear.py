@@ -36,10 +36,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slewopt.loop.events import resolve_phase_changes
 from slewopt.loop.laws import Reference
 from slewopt.loop.nonlinear_plant import METHODS, NonlinearPlant, nonlinear_plant
 from slewopt.loop.sensors import quantize
-from slewopt.loop.simulate import LoopConfig, SimulationError, SimulationHistory, _controller
+from slewopt.loop.simulate import LoopConfig, SimulationHistory, _controller
 from slewopt.problem.spec import Problem
 
 __all__ = [
@@ -131,80 +132,20 @@ def _phase_state(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float,
 def _resolve_events(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float, h: float,
                     max_events: int, t0: float, log: Callable[[float, float], None],
                     n_scan: int = 8) -> tuple[np.ndarray, float, int]:
-    """Propagate over ``h`` from ``x0``, locating every bearing phase change (as
-    ``simulate_loop`` does, with the integrated sliding phase in place of the exact one).
+    """Propagate over ``h`` from ``x0``, locating every bearing phase change: the algorithm of
+    :func:`~slewopt.loop.simulate.resolve_phase_changes`, with the integrated sliding phase in
+    place of the exact one.
 
     The event time is located to ``1e-9 h`` in a sliding phase (the integrator's accuracy
     bounds it anyway) and to ``1e-15 h`` in the exact stuck phase.
     """
-    c1 = plant.c1
-    x = np.array(x0, float)
-    remaining = h
-    elapsed = 0.0
-    count = 0
-    while True:
-        stuck = mode == 0
-        tol_t = (1e-15 if stuck else 1e-9) * h
-        xs = [x, *_phase_states(plant, x, mode, w, remaining, n_scan)]
-        gs = [_bearing_guard(plant, xk, mode, w)[0] for xk in xs]
-        bad = [i for i in range(1, n_scan + 1) if gs[i] < 0]
-        if not bad:
-            return xs[-1], mode, count
-        i = bad[0]
-        base, width = xs[i - 1], remaining / n_scan
-        lo, hi = 0.0, width
-        g_lo = gs[i - 1]
-        if g_lo <= 0 and _bearing_guard(plant, base, mode, w)[1] > 0:
-            # on the boundary but leaving it (e.g. just broke away): step off it, then search
-            lo = 1e-9 * width
-            g_lo = _bearing_guard(plant, _phase_state(plant, base, mode, w, lo), mode, w)[0]
-        if g_lo <= 0:  # on the boundary and not leaving it: the event is right here
-            tau_loc = lo
-            if not stuck and lo == 0.0 and i == 1:
-                # a slide that would start the wrong way: the bearing holds the hub
-                x = plant.linear.stop_rate(base)
-                mode = 0.0
-                log(t0 + elapsed, mode)
-                count += 1
-                if count > max_events:
-                    raise SimulationError(
-                        f"the bearing changed phase more than {max_events} times in one substep"
-                        f" near t = {t0:.6f} s (stick-slip chattering)")
-                continue
-        else:
-            tau_loc = lo + (width - lo) * g_lo / (g_lo - gs[i])
-            for _ in range(40):
-                xt = _phase_state(plant, base, mode, w, tau_loc)
-                gv, dg = _bearing_guard(plant, xt, mode, w)
-                if gv > 0:
-                    lo = tau_loc
-                else:
-                    hi = tau_loc
-                if abs(gv) <= 1e-15 * (abs(g_lo) + 1e-300) or hi - lo <= tol_t:
-                    break
-                newton = tau_loc - gv / dg if dg != 0 else 0.5 * (lo + hi)
-                new = newton if lo < newton < hi else 0.5 * (lo + hi)
-                done = abs(new - tau_loc) <= tol_t
-                tau_loc = new
-                if done:
-                    break
-        tau = (i - 1) * width + tau_loc
-        xe = _phase_state(plant, base, mode, w, tau_loc)
-        if not stuck:
-            xe = plant.linear.stop_rate(xe)
-        lam = plant.holding_torque(xe, w)
-        mode = 0.0 if (not stuck and abs(lam) <= c1) else -math.copysign(1.0, lam)
-        x = xe
-        remaining -= tau
-        elapsed += tau
-        log(t0 + elapsed, mode)
-        count += 1
-        if count > max_events:
-            raise SimulationError(
-                f"the bearing changed phase more than {max_events} times in one substep near "
-                f"t = {t0:.6f} s (stick-slip chattering); refine the substeps or check friction")
-        if remaining <= 1e-15 * h:
-            return x, mode, count
+    return resolve_phase_changes(
+        x0, mode, w, h, c1=plant.c1, max_events=max_events, t0=t0,
+        scan=lambda x, m, span: list(_phase_states(plant, x, m, w, span, n_scan)),
+        state_at=lambda base, m, tau: _phase_state(plant, base, m, w, tau),
+        guard=lambda x, m: _bearing_guard(plant, x, m, w),
+        stop_rate=plant.linear.stop_rate, holding_torque=lambda xe: plant.holding_torque(xe, w),
+        slide_tol=1e-9, stop_on_small_step=True, log=log, n_scan=n_scan)
 
 
 def _draw_noise(config: LoopConfig, P: int, has_rq: bool) -> tuple[np.ndarray, np.ndarray]:
