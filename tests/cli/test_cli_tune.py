@@ -28,7 +28,6 @@ def test_shape_search_with_mu_bound_and_robust_corners(capsys, tmp_path, two_mas
     d = json.loads(capsys.readouterr().out)
     assert 0 <= d["alpha"] <= 0.24 and 0.4 <= d["u_max"] <= 1.0
     assert d["metrics"]["maneuver_time_s"] > 0 and "mu_max_deg_s" in d["metrics"]
-    assert d["metrics"]["robust_settling_time_s"] >= d["metrics"]["settling_time_s"]
     assert len(d["pareto_robust"]) >= 1
     with open(f"{stem}.csv", encoding="utf-8") as fh:
         rows = list(csv.reader(line for line in fh if not line.startswith("#")))

@@ -37,28 +37,12 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
     fig.colorbar(sc, ax=ax, label=result.objective)
     ax.legend(fontsize=8)
     if "settling_time" in result.evaluated_metrics:
-        t_s = result.evaluated_metrics["settling_time"]
-        e_r = result.evaluated_metrics["residual_energy"]
-        ax_p.scatter(t_s[ok], e_r[ok], s=10, color="0.6", label="feasible points")
-        front = result.pareto("settling_time", "residual_energy")
-        if front.size:
-            ax_p.plot(t_s[front], e_r[front], "o-", color="C3", ms=5, label="Pareto front")
-        ax_p.set_yscale("log")
-        ax_p.set(xlabel="settling time [s]", ylabel="residual vibration energy [J]",
-                 title="Maneuver time against residual vibration")
-        ax_p.legend(fontsize=8)
+        _front_panel(ax_p, result, ok, "residual_energy", "residual vibration energy [J]",
+                     "Maneuver time against residual vibration", log=True)
     if robust:
-        ax_r = axes[4]
-        t_s = result.evaluated_metrics["settling_time"]
-        t_r = result.evaluated_metrics["robust_settling_time"]
-        ax_r.scatter(t_s[ok], t_r[ok], s=10, color="0.6", label="feasible points")
-        front = result.pareto("settling_time", "robust_settling_time")
-        if front.size:
-            ax_r.plot(t_s[front], t_r[front], "o-", color="C3", ms=5, label="Pareto front")
-        ax_r.set(xlabel="nominal settling time [s]", ylabel="worst-corner settling time [s]",
-                 title="Maneuver time against robustness")
-        ax_r.legend(fontsize=8)
-        ax_r.grid(True, alpha=0.3)
+        _front_panel(axes[4], result, ok, "robust_settling_time",
+                     "worst-corner settling time [s]", "Maneuver time against robustness")
+        axes[4].grid(True, alpha=0.3)
     if validation is not None:
         ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
         ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
@@ -73,6 +57,21 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
                                                    format=str(path).rsplit(".", 1)[-1]))
     return fig
+
+
+def _front_panel(ax, result, ok: np.ndarray, second: str, ylabel: str, title: str, *,
+                 log: bool = False) -> None:
+    """Feasible points of settling time against ``second``, and their Pareto front."""
+    t_s = result.evaluated_metrics["settling_time"]
+    b = result.evaluated_metrics[second]
+    ax.scatter(t_s[ok], b[ok], s=10, color="0.6", label="feasible points")
+    front = result.pareto("settling_time", second)
+    if front.size:
+        ax.plot(t_s[front], b[front], "o-", color="C3", ms=5, label="Pareto front")
+    if log:
+        ax.set_yscale("log")
+    ax.set(xlabel="settling time [s]", ylabel=ylabel, title=title)
+    ax.legend(fontsize=8)
 
 
 def plot_mu_surface(surface, path=None, *, torque_unit: str = "N*m",

@@ -70,6 +70,7 @@ from slewopt.loop.simulate import SimulationError, SimulationHistory
 from slewopt.model.modal import ModalModel, hub_rows
 from slewopt.references.response import (
     open_loop_response,
+    orbit,
     propagate_autonomous,
     segment_generator,
 )
@@ -393,19 +394,6 @@ _SCAN_MAX = 0.01  # s: longest scan step of the exponential engine
 _BLOCK = 2048  # scan steps propagated at once
 
 
-def _orbit(E: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
-    """``[y, E y, E^2 y, ..., E^(count-1) y]`` by doubling (log2(count) matrix products)."""
-    out = np.empty((count, y.size))
-    out[0] = y
-    filled, P = 1, E
-    while filled < count:
-        take = min(filled, count - filled)
-        out[filled:filled + take] = out[:take] @ P.T
-        filled += take
-        P = P @ P
-    return out
-
-
 def _advance_dop853(loop: _Loop, phase: int, t: float, s: np.ndarray, t1: float,
                     grid: np.ndarray, rtol: float, atol: float
                     ) -> tuple[float, np.ndarray, bool, np.ndarray]:
@@ -517,7 +505,7 @@ def _advance_expm(loop: _Loop, phase: int, t: float, s: np.ndarray, t1: float,
     E = scipy.linalg.expm(ph.Ma * step) if events[2].size else None
     while events[2].size and done < nsteps:  # scan for the saturation boundary
         cnt = min(_BLOCK, nsteps - done)
-        Y = _orbit(E, y, cnt + 1)
+        Y = orbit(E, y, cnt + 1)
         found = _first_crossing(ph.Ma, events, Y, step)
         if found is not None:
             j, tau = found

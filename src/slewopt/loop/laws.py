@@ -93,6 +93,14 @@ class Gains:
         return a1, a1 * self.g1, a1 * (1.0 + self.g3 / n_beams), a1 * self.g2
 
 
+def _rigid_signals(profile: Profile, beam_inertia: float, times: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Law II's ``(u_ref, theta_ref, theta_ref', (lo S0 - M0)_ref = J_b theta_ref'')``."""
+    th, rate, acc = profile.states(times)
+    return (np.asarray(profile.torque(times), float), np.asarray(th, float),
+            np.asarray(rate, float), beam_inertia * np.asarray(acc, float))
+
+
 @dataclass(frozen=True)
 class Reference:
     """Reference signals sampled on a time grid (held after the last sample).
@@ -123,9 +131,7 @@ class Reference:
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(u_r, theta_r, theta_r', rq_r)`` at ``times`` (linear interpolation, held outside)."""
         if self.profile is not None and self.name == "II":  # closed form, no interpolation
-            th, rate, acc = self.profile.states(times)
-            return (np.asarray(self.profile.torque(times)), np.asarray(th), np.asarray(rate),
-                    self.beam_inertia * np.asarray(acc))
+            return _rigid_signals(self.profile, self.beam_inertia, times)
         f = [np.interp(times, self.t, v) for v in (self.torque, self.theta, self.rate,
                                                     self.root_quantity)]
         return f[0], f[1], f[2], f[3]
@@ -166,13 +172,8 @@ class ReferenceBatch:
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(u_r, theta_r, theta_r', rq_r)``, each of shape ``(len(times), batch)``."""
         times = np.asarray(times, float)
-        cols = [[], [], [], []]
-        for p in self.profiles:
-            th, rate, acc = p.states(times)
-            for c, v in zip(cols, (p.torque(times), th, rate, self.beam_inertia * np.asarray(acc)),
-                            strict=True):
-                c.append(np.asarray(v, float))
-        out = [np.stack(c, axis=-1) for c in cols]
+        per = [_rigid_signals(p, self.beam_inertia, times) for p in self.profiles]
+        out = [np.stack([m[j] for m in per], axis=-1) for j in range(4)]
         return out[0], out[1], out[2], out[3]
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "OpenLoopResponse",
     "final_states",
     "open_loop_response",
+    "orbit",
     "propagate_autonomous",
     "segment_generator",
 ]
@@ -51,7 +52,7 @@ def segment_generator(seg: Segment) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return G, z0, h
 
 
-def _powers(E: np.ndarray, x0: np.ndarray, count: int) -> np.ndarray:
+def orbit(E: np.ndarray, x0: np.ndarray, count: int) -> np.ndarray:
     """``[x0, E x0, E^2 x0, ..., E^(count-1) x0]`` by doubling: log2(count) matrix products."""
     out = np.empty((count, x0.size))
     out[0] = x0
@@ -71,7 +72,7 @@ def propagate_autonomous(aug: np.ndarray, xz: np.ndarray, offsets: np.ndarray) -
         if step > 0 and np.allclose(np.diff(offsets[1:]), step, rtol=1e-9, atol=0.0):
             first = scipy.linalg.expm(aug * offsets[0]) @ xz
             second = scipy.linalg.expm(aug * offsets[1]) @ xz
-            rest = _powers(scipy.linalg.expm(aug * step), second, offsets.size - 1)
+            rest = orbit(scipy.linalg.expm(aug * step), second, offsets.size - 1)
             return np.vstack([first[None], rest])
     return np.einsum("kij,j->ki", scipy.linalg.expm(aug[None] * offsets[:, None, None]), xz)
 
