@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
+from slewopt.cli.common import add_problem_argument, dumps, load
+from slewopt.jobs.inputs import PAPER_GAINS, gains_si
+from slewopt.jobs.simulate import simulate
+from slewopt.loop.experiment import LAWS
+from slewopt.model import DEFAULT_ELEMENTS
 
-import numpy as np
-
-from slewopt.cli.common import add_problem_argument, dumps, load, table
-from slewopt.design.sampled import critical_damping, sampled_loop_stability
-from slewopt.loop.continuous import closed_loop_matrix
-from slewopt.loop.experiment import LAWS, plant_problem, run_problem
-from slewopt.loop.laws import Gains
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
-from slewopt.problem.units import to_display
-
-PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0), "exact": (3000.0, 800.0, 0.0)}
+__all__ = ["PAPER_GAINS", "parse_gains", "register", "run"]
 
 
 def register(sub) -> None:
@@ -53,113 +47,17 @@ def register(sub) -> None:
 
 def parse_gains(text: str | None, law: str, torque_unit: str) -> tuple[float, float, float]:
     """Gains in display units -> SI."""
-    if text is None:
-        vals = PAPER_GAINS[law]
-    else:
-        try:
-            vals = tuple(float(v) for v in text.split(","))
-        except ValueError:
-            raise ValueError(f"--gains = {text!r}: must be three numbers G1,G2,G3") from None
-        if len(vals) != 3:
-            raise ValueError(f"--gains = {text!r}: must be three numbers G1,G2,G3")
-    k = 1.0 / to_display(1.0, torque_unit)
-    return vals[0] * k, vals[1] * k, vals[2]
+    return gains_si(text, law, torque_unit)
 
 
 def run(args) -> int:
     """Simulate and print the metrics (text or JSON)."""
-    problem = plant_problem(load(args), ideal=args.ideal)
-    if args.damping is not None:
-        if not 0 <= args.damping < 1:
-            raise ValueError(f"--damping = {args.damping}: must be in [0, 1)")
-        problem = dataclasses.replace(problem, structure=dataclasses.replace(
-            problem.structure, damping_ratio=args.damping))
-    u = problem.units
-    g = parse_gains(args.gains, args.law, u.torque)
-    gains = Gains(*g, allow_unstable=args.allow_unstable)
-    u_max = None if args.umax is None else args.umax / to_display(1.0, u.torque)
-    if args.plant == "nonlinear":
-        from slewopt.loop.nonlinear import run_problem_nonlinear
-
-        result = run_problem_nonlinear(problem, args.law, gains, n_elements=args.elements,
-                                       n_flexible=args.modes, hot=True, ideal=args.ideal,
-                                       alpha=args.alpha, u_max=u_max, seed=args.seed,
-                                       duration=args.duration, band_fraction=args.band)
-        modal = result.modal
-    else:
-        modal = truncate(build_model(problem, args.elements), args.modes)
-        result = run_problem(problem, modal, args.law, gains, ideal=args.ideal,
-                             alpha=args.alpha, u_max=u_max, seed=args.seed,
-                             duration=args.duration, band_fraction=args.band)
-    met = result.metrics.member(0)
-    cfg = result.config
-    continuous = args.ideal and args.plant == "linear"  # the nonlinear ideal run is sampled
-    if continuous:
-        poles = np.linalg.eigvals(closed_loop_matrix(modal, gains))
-        flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
-        loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
-                else 0.0, "stable": bool(flex.size == 0 or np.max(flex.real) < 0)}
-    else:
-        stab = sampled_loop_stability(modal, gains.as_array(), cfg.sample_rate,
-                                      cfg.sensors.rate)
-        needed = None if stab.stable else critical_damping(modal, gains.as_array(),
-                                                           cfg.sample_rate, cfg.sensors.rate)
-        loop = {"sample_rate_hz": cfg.sample_rate, "spectral_radius": stab.spectral_radius,
-                "worst_frequency_hz": stab.worst_frequency_hz, "stable": stab.stable,
-                "damping_needed": needed}
-    deg = np.degrees
-    d = {
-        "problem": problem.name, "law": args.law, "ideal": args.ideal, "seed": args.seed,
-        "plant": args.plant,
-        "gains": [to_display(g[0], u.torque), to_display(g[1], u.torque), g[2]],
-        "n_flexible": modal.n_modes - 1,
-        "overshoot_deg": deg(met["overshoot"]),
-        "settling_time_s": None if not np.isfinite(met["settling_time"]) else met[
-            "settling_time"],
-        "residual_angle_deg": deg(met["residual_angle"]),
-        "peak_torque": to_display(met["peak_torque"], u.torque),
-        "saturation_time_s": met["saturation_time"],
-        "residual_energy": to_display(met["residual_energy"], u.torque),
-        "peak_root_moment": to_display(met["peak_root_moment"], u.torque)
-        if np.isfinite(met["peak_root_moment"]) else None,
-        "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
-        if np.isfinite(met["peak_tip_deflection"]) else None,
-        ("saturation_switches" if continuous else "bearing_events"): result.history.events,
-        ("continuous_loop" if continuous else "sampled_loop"): loop,
-        "units": {"peak_torque": u.torque, "residual_energy": u.torque,
-                  "peak_root_moment": u.torque, "peak_tip_deflection": u.length},
-    }
+    result = simulate(load(args), args.law, gains=args.gains, alpha=args.alpha, umax=args.umax,
+                      ideal=args.ideal, seed=args.seed, modes=args.modes,
+                      elements=args.elements, duration=args.duration, band=args.band,
+                      damping=args.damping, plant=args.plant,
+                      allow_unstable=args.allow_unstable)
     if args.plot:
         result.plot(args.plot)
-    if args.json:
-        print(dumps(d))
-        return 0
-    setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if args.plant == "nonlinear"
-               else "ideal (exact continuous loop, no friction or noise)") if args.ideal else (
-        f"realistic ({cfg.sample_rate:g} Hz loop, encoder, rate filter, gauges, friction, "
-        f"disturbances, seed {args.seed})")
-    print(f"{problem.name}: law {args.law}, gains {d['gains'][0]:g}, {d['gains'][1]:g}, "
-          f"{d['gains'][2]:g}; {setting}; {args.plant} plant, rigid + {modal.n_modes - 1} "
-          f"modes, damping "
-          f"{problem.structure.damping_ratio:g}")
-    st = "never within the run" if d["settling_time_s"] is None else f"{d['settling_time_s']:.2f}"
-    rows = [["overshoot [deg]", f"{d['overshoot_deg']:.3f}"],
-            [f"settling time ({100 * args.band:g} %) [s]", st],
-            ["residual angle [deg]", f"{d['residual_angle_deg']:+.4f}"],
-            [f"peak torque [{u.torque}]", f"{d['peak_torque']:.1f}"],
-            ["time in saturation [s]", f"{d['saturation_time_s']:.3f}"],
-            [f"residual vibration energy [{u.torque}]", f"{d['residual_energy']:.3e}"]]
-    if d["peak_root_moment"] is not None:
-        rows.append([f"peak root moment [{u.torque}]", f"{d['peak_root_moment']:.1f}"])
-        rows.append([f"peak tip deflection [{u.length}]", f"{d['peak_tip_deflection']:.3f}"])
-    if continuous:
-        rows.append(["continuous loop: largest pole real part [1/s]",
-                     f"{loop['max_real_part']:.4g}" + ("" if loop["stable"] else " UNSTABLE")])
-    else:
-        rows.append(["sampled-loop spectral radius", f"{stab.spectral_radius:.5f}" + (
-            "" if stab.stable else f" UNSTABLE near {stab.worst_frequency_hz:.1f} Hz")])
-        if not stab.stable:
-            rows.append(["modal damping the loop needs",
-                         "none suffices (<= 0.5)" if needed is None else f">= {needed:.4f}"])
-    print(table(["metric", "value"], rows))
+    print(dumps(result.to_dict()) if args.json else result.summary())
     return 0

@@ -8,7 +8,7 @@ from matplotlib.figure import Figure
 
 from slewopt._io import atomic_write
 
-__all__ = ["plot_mu_surface", "plot_search"]
+__all__ = ["plot_mu_surface", "plot_search", "plot_validation"]
 
 
 def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
@@ -52,6 +52,29 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         ax_s.set(xlabel="settling time [s]", ylabel="draws",
                  title=f"not settled in the run: {int(np.sum(~np.isfinite(st)))}")
     for a in (ax, ax_p, ax_o, ax_s):
+        a.grid(True, alpha=0.3)
+    if path is not None:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
+                                                   format=str(path).rsplit(".", 1)[-1]))
+    return fig
+
+
+def plot_validation(validation, path=None) -> Figure:
+    """Histograms of the overshoot, settling time and residual vibration energy over the
+    validation's plant draws."""
+    fig = Figure(figsize=(13, 4), layout="constrained")
+    ax_o, ax_s, ax_e = fig.subplots(1, 3)
+    ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
+    ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
+             title=f"Validation: {validation.draws} plant draws; {validation.verdict}")
+    st = validation.metrics["settling_time"]
+    ax_s.hist(st[np.isfinite(st)], bins=20, color="C1")
+    ax_s.set(xlabel="settling time [s]", ylabel="draws",
+             title=f"draws not settled within the run: {int(np.sum(~np.isfinite(st)))}")
+    e = np.asarray(validation.metrics["residual_energy"], float)
+    ax_e.hist(e, bins=20, color="C2")
+    ax_e.set(xlabel="residual vibration energy [J]", ylabel="draws")
+    for a in (ax_o, ax_s, ax_e):
         a.grid(True, alpha=0.3)
     if path is not None:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",

@@ -175,6 +175,14 @@ class Constraints:
             if v is not None and not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} = {v!r}: must be a finite number >= 0 (or None)")
 
+    @property
+    def empty(self) -> bool:
+        """True when no bound is given (nothing to check: a validation says so, never
+        "pass")."""
+        return all(getattr(self, name) is None for name in (
+            "max_overshoot", "max_settling", "max_saturation", "min_stability_margin",
+            "max_mu"))
+
     def violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Relative violation (> 0 violated) of each active constraint, per candidate."""
         out: dict[str, np.ndarray] = {}

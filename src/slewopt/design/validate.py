@@ -22,7 +22,10 @@ from slewopt.loop.simulate import simulate_loop
 from slewopt.model import build_model, truncate
 from slewopt.problem.spec import Problem
 
-__all__ = ["Validation", "draw_problems", "validate_design"]
+__all__ = ["NO_CONSTRAINTS", "Validation", "draw_problems", "validate_design"]
+
+NO_CONSTRAINTS = "no constraints given"
+"""The verdict of a validation with nothing to check (never a "pass")."""
 
 
 def draw_problems(problem: Problem, draws: int, seed: int) -> tuple[list[Problem], np.ndarray]:
@@ -53,7 +56,8 @@ class Validation:
     fraction_meeting : dict of str to float
         Per constraint, the fraction of draws that meet it; ``"all"`` for all at once.
     verdict : str
-        ``"pass"`` if every draw meets every constraint, else a sentence saying what fails.
+        ``"pass"`` if every draw meets every constraint, :data:`NO_CONSTRAINTS` when there is
+        none to check (``fraction_meeting`` is then empty), else a sentence saying what fails.
     """
 
     draws: int
@@ -106,9 +110,10 @@ def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int
     }
     constraints = constraints or Constraints()
     viol = constraints.violations({**metrics, "stability_margin": np.ones(draws)})
+    if not viol:  # nothing to check is not a pass
+        return Validation(draws, metrics, factors, {}, NO_CONSTRAINTS)
     fraction = {k: float(np.mean(v <= 0)) for k, v in viol.items()}
-    ok = np.all(np.column_stack([v <= 0 for v in viol.values()]), axis=1) if viol else (
-        np.ones(draws, bool))
+    ok = np.all(np.column_stack([v <= 0 for v in viol.values()]), axis=1)
     fraction["all"] = float(np.mean(ok))
     if fraction["all"] == 1.0:
         verdict = "pass"

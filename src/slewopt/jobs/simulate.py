@@ -1,0 +1,206 @@
+"""The simulate job: fly the problem's slew in closed loop with law I, II or Eq 20.
+
+``slewopt.simulate(problem, law="II")`` is ``slewopt simulate PROBLEM --law II``: the realistic
+loop of ``[experiment]`` (its sample rate, sensors, friction, disturbances and the hardware's
+``damping_ratio``), or with ``ideal=True`` the exact continuous law on the undamped model.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from slewopt.design.sampled import critical_damping, sampled_loop_stability
+from slewopt.jobs.inputs import as_problem, gains_si, refuse_rate_limit, with_damping
+from slewopt.loop.continuous import closed_loop_matrix
+from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
+from slewopt.loop.laws import Gains
+from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.problem.spec import Problem
+from slewopt.problem.units import to_display
+from slewopt.results import JobResult, text_table
+
+__all__ = ["PLANTS", "Simulation", "simulate"]
+
+PLANTS = ("linear", "nonlinear")
+
+
+class Simulation(JobResult):
+    """A closed-loop slew: its metrics (``to_dict()``, display units) and histories (SI).
+
+    ``live`` is the :class:`~slewopt.loop.experiment.ClosedLoopRun`; ``arrays`` hold ``t`` [s],
+    ``theta`` [rad], ``rate`` [rad/s] and ``torque`` [N m] of the run.
+    """
+
+    kind = "simulation"
+
+    @property
+    def run(self) -> ClosedLoopRun | None:
+        """The library's run (``None`` for a loaded result)."""
+        return self.live
+
+    def figure(self, file=None):
+        """Angle, rate, torque, root moment, tip deflection and the bearing phase."""
+        return self.live.plot(file)
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The histories: time [s], hub angle [rad], rate [rad/s], torque [N m]."""
+        return {k: self.arrays[k] for k in ("t", "theta", "rate", "torque")}
+
+    def summary(self) -> str:
+        """The text ``slewopt simulate`` prints."""
+        d = self.data
+        u = d["units"]
+        ideal, plant = d["ideal"], d["plant"]
+        continuous = "continuous_loop" in d
+        loop = d["continuous_loop"] if continuous else d["sampled_loop"]
+        setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if plant == "nonlinear"
+                   else "ideal (exact continuous loop, no friction or noise)") if ideal else (
+            f"realistic ({loop['sample_rate_hz']:g} Hz loop, encoder, rate filter, gauges, "
+            f"friction, disturbances, seed {d['seed']})")
+        g = d["gains"]
+        lines = [f"{d['problem']}: law {d['law']}, gains {g[0]:g}, {g[1]:g}, {g[2]:g}; "
+                 f"{setting}; {plant} plant, rigid + {d['n_flexible']} modes, damping "
+                 f"{d['damping_ratio']:g}"]
+        st = ("never within the run" if d["settling_time_s"] is None
+              else f"{d['settling_time_s']:.2f}")
+        rows = [["overshoot [deg]", f"{d['overshoot_deg']:.3f}"],
+                [f"settling time ({100 * d['band']:g} %) [s]", st],
+                ["residual angle [deg]", f"{d['residual_angle_deg']:+.4f}"],
+                [f"peak torque [{u['peak_torque']}]", f"{d['peak_torque']:.1f}"],
+                ["time in saturation [s]", f"{d['saturation_time_s']:.3f}"],
+                [f"residual vibration energy [{u['residual_energy']}]",
+                 f"{d['residual_energy']:.3e}"]]
+        if d["peak_root_moment"] is not None:
+            rows.append([f"peak root moment [{u['peak_root_moment']}]",
+                         f"{d['peak_root_moment']:.1f}"])
+            rows.append([f"peak tip deflection [{u['peak_tip_deflection']}]",
+                         f"{d['peak_tip_deflection']:.3f}"])
+        if continuous:
+            rows.append(["continuous loop: largest pole real part [1/s]",
+                         f"{loop['max_real_part']:.4g}" + ("" if loop["stable"]
+                                                           else " UNSTABLE")])
+        else:
+            rows.append(["sampled-loop spectral radius", f"{loop['spectral_radius']:.5f}" + (
+                "" if loop["stable"] else f" UNSTABLE near {loop['worst_frequency_hz']:.1f} Hz")])
+            if not loop["stable"]:
+                needed = loop["damping_needed"]
+                rows.append(["modal damping the loop needs",
+                             "none suffices (<= 0.5)" if needed is None else f">= {needed:.4f}"])
+        return "\n".join([*lines, text_table(["metric", "value"], rows)])
+
+
+def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
+             gains: str | Sequence[float] | None = None, alpha: float | None = None,
+             umax: float | None = None, ideal: bool = False, seed: int = 0, modes: int = 10,
+             elements: int = DEFAULT_ELEMENTS, duration: float | None = None,
+             band: float = 0.02, damping: float | None = None, plant: str = "linear",
+             allow_unstable: bool = False) -> Simulation:
+    """Fly the problem's slew in closed loop (``slewopt simulate``).
+
+    Parameters
+    ----------
+    problem : Problem or path
+        The problem, or its TOML file.
+    law : str
+        ``"I"`` (fixed point), ``"II"`` (rigid torque-shaped reference) or ``"exact"`` (Eq 20).
+    gains : str or sequence of float, optional
+        ``G1,G2,G3`` in the problem's torque unit per rad, per rad/s, and dimensionless
+        (default: the paper's, 600,800,0 for law I and 3000,800,0 for II and exact).
+    alpha : float, optional
+        Torque-shaping parameter of the reference (default: the problem's).
+    umax : float, optional
+        Torque limit of the actuator and the reference, in the problem's torque unit
+        (default: the problem's).
+    ideal : bool
+        The exact continuous law on the undamped model: no sampling, sensors, friction, noise
+        or disturbance (torque saturation stays).
+    seed : int
+        Seed of the disturbance and gauge noise.
+    modes : int
+        Flexible modes of the plant.
+    elements : int
+        Finite elements per beam.
+    duration : float, optional
+        Length of the run [s] (default: ``experiment.duration``).
+    band : float
+        Settling band, a fraction of the slew.
+    damping : float, optional
+        Modal damping ratio of the flexible modes (default: ``experiment.damping_ratio``, or
+        the structure's when ``ideal``).
+    plant : str
+        ``"linear"``, or ``"nonlinear"``: the large-slew model with its higher-order terms,
+        integrated by CVODES.
+    allow_unstable : bool
+        Fly gains outside the Lyapunov-stable region.
+
+    Returns
+    -------
+    Simulation
+        Metrics, histories and the run.
+    """
+    base = as_problem(problem)
+    refuse_rate_limit(base, "simulate")
+    if law not in LAWS:
+        raise ValueError(f"--law = {law!r}: must be one of {', '.join(LAWS)}")
+    if plant not in PLANTS:
+        raise ValueError(f"--plant = {plant!r}: must be one of {', '.join(PLANTS)}")
+    prob = with_damping(base, damping, ideal=ideal)
+    u = prob.units
+    g = gains_si(gains, law, u.torque)
+    gset = Gains(*g, allow_unstable=allow_unstable)
+    u_max = None if umax is None else umax / to_display(1.0, u.torque)
+    if plant == "nonlinear":
+        from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
+
+        result = run_problem_nonlinear(prob, law, gset, n_elements=elements, n_flexible=modes,
+                                       hot=True, ideal=ideal, alpha=alpha, u_max=u_max,
+                                       seed=seed, duration=duration, band_fraction=band)
+        modal = result.modal
+    else:
+        modal = truncate(build_model(prob, elements), modes)
+        result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
+                             seed=seed, duration=duration, band_fraction=band)
+    met = result.metrics.member(0)
+    cfg = result.config
+    continuous = ideal and plant == "linear"  # the nonlinear ideal run is sampled
+    if continuous:
+        poles = np.linalg.eigvals(closed_loop_matrix(modal, gset))
+        flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
+        loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
+                else 0.0, "stable": bool(flex.size == 0 or np.max(flex.real) < 0)}
+    else:
+        stab = sampled_loop_stability(modal, gset.as_array(), cfg.sample_rate, cfg.sensors.rate)
+        needed = None if stab.stable else critical_damping(modal, gset.as_array(),
+                                                           cfg.sample_rate, cfg.sensors.rate)
+        loop = {"sample_rate_hz": cfg.sample_rate, "spectral_radius": stab.spectral_radius,
+                "worst_frequency_hz": stab.worst_frequency_hz, "stable": stab.stable,
+                "damping_needed": needed}
+    deg = np.degrees
+    d = {
+        "problem": prob.name, "law": law, "ideal": ideal, "seed": seed, "plant": plant,
+        "gains": [to_display(g[0], u.torque), to_display(g[1], u.torque), g[2]],
+        "n_flexible": modal.n_modes - 1,
+        "overshoot_deg": deg(met["overshoot"]),
+        "settling_time_s": None if not np.isfinite(met["settling_time"]) else met[
+            "settling_time"],
+        "residual_angle_deg": deg(met["residual_angle"]),
+        "peak_torque": to_display(met["peak_torque"], u.torque),
+        "saturation_time_s": met["saturation_time"],
+        "residual_energy": to_display(met["residual_energy"], u.torque),
+        "peak_root_moment": to_display(met["peak_root_moment"], u.torque)
+        if np.isfinite(met["peak_root_moment"]) else None,
+        "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
+        if np.isfinite(met["peak_tip_deflection"]) else None,
+        ("saturation_switches" if continuous else "bearing_events"): result.history.events,
+        ("continuous_loop" if continuous else "sampled_loop"): loop,
+        "band": band, "damping_ratio": prob.structure.damping_ratio,
+        "units": {"peak_torque": u.torque, "residual_energy": u.torque,
+                  "peak_root_moment": u.torque, "peak_tip_deflection": u.length,
+                  "gains": f"{u.torque}/rad, {u.torque}*s/rad, -"},
+    }
+    h = result.history
+    arrays = {"t": h.t, "theta": h.theta[0], "rate": h.rate[0], "torque": h.torque[0]}
+    return Simulation(d, arrays, result)
