@@ -1,3 +1,46 @@
-"""slewopt: near-minimum-time slews of flexible structures."""
+"""slewopt: near-minimum-time slews of flexible structures.
+
+The front door, one function per job (each takes a problem or its file and the options of the
+command line, and returns a result with ``summary()``, ``to_dict()``, ``save()``, ``plot()``)::
+
+    import slewopt
+
+    problem = slewopt.load_problem("problems/tamu1991.toml")
+    print(slewopt.simulate(problem, law="II").summary())
+
+:func:`load_problem`, :func:`min_time`, :func:`compare`, :func:`surfaces`, :func:`simulate`,
+:func:`tune`, :func:`validate` and :func:`load_result` are imported on first use (so
+``import slewopt.problem`` stays light).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
+
+_FRONT_DOOR = {
+    "load_problem": "slewopt.problem.load",
+    "min_time": "slewopt.jobs.mintime",
+    "compare": "slewopt.jobs.compare",
+    "surfaces": "slewopt.jobs.surfaces",
+    "simulate": "slewopt.jobs.simulate",
+    "tune": "slewopt.jobs.tuning",
+    "validate": "slewopt.jobs.tuning",
+    "load_result": "slewopt.results",
+}
+
+__all__ = ["__version__", *_FRONT_DOOR]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _FRONT_DOOR:
+        value = getattr(importlib.import_module(_FRONT_DOOR[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'slewopt' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

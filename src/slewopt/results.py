@@ -35,6 +35,7 @@ from slewopt._io import atomic_write
 __all__ = ["JobResult", "load_result", "plain", "text_table"]
 
 FORMAT = "slewopt-result/1"
+META = "slewopt_result"  # the key of the saved JSON that says what it holds
 _REGISTRY: dict[str, type[JobResult]] = {}
 
 
@@ -142,11 +143,12 @@ class JobResult:
         return self.figure(file)
 
     def save(self, stem: str | Path) -> tuple[Path, Path]:
-        """Write ``stem.json`` (:meth:`to_dict` with the result's kind) and ``stem.npz``
+        """Write ``stem.json`` (:meth:`to_dict`, plus a ``"slewopt_result"`` entry naming the
+        result's kind, format and version) and ``stem.npz``
         (:attr:`arrays`), each atomically; returns the two paths."""
         base = _stem(stem)
-        doc = {"format": FORMAT, "kind": self.kind, "version": __version__,
-               "result": self.data}
+        doc = {**self.data, META: {"format": FORMAT, "kind": self.kind,
+                                   "version": __version__}}
         text = json.dumps(doc, indent=2, allow_nan=False)
         jpath = atomic_write(base.with_name(base.name + ".json"),
                              lambda tmp: tmp.write_text(text, encoding="utf-8"))
@@ -167,9 +169,11 @@ class JobResult:
             doc = json.loads(jpath.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
             raise ValueError(f"{jpath}: not a readable slewopt result ({exc})") from None
-        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-            raise ValueError(f"{jpath}: not a slewopt result file (format {FORMAT!r} expected)")
-        kind = doc.get("kind")
+        meta = doc.pop(META, None) if isinstance(doc, dict) else None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise ValueError(f"{jpath}: not a slewopt result file (no {META!r} entry of "
+                             f"format {FORMAT!r})")
+        kind = meta.get("kind")
         target = _REGISTRY.get(kind) if cls is JobResult else cls
         if target is None or target.kind != kind:
             raise ValueError(f"{jpath}: holds a {kind!r} result, not a {cls.kind!r} one")
@@ -178,7 +182,7 @@ class JobResult:
         if npath.exists():
             with np.load(npath, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
-        return target(doc["result"], arrays)
+        return target(doc, arrays)
 
 
 def load_result(stem: str | Path) -> JobResult:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
-from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
-from slewopt.problem.units import to_display
-from slewopt.references.torque_shaped import TorqueShapedProfile
+from slewopt.jobs.mintime import min_time
+from slewopt.model import DEFAULT_ELEMENTS
+from slewopt.ocp.solve import TRANSCRIPTIONS
+
+__all__ = ["register", "run"]
 
 
 def register(sub) -> None:
@@ -23,7 +24,8 @@ def register(sub) -> None:
     p.add_argument("--mesh", type=int, default=None, metavar="N",
                    help="collocation intervals (default: scaled to the highest mode)")
     p.add_argument("--rate-limit", type=float, default=None, metavar="R",
-                   help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s")
+                   help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s "
+                   "(default: the problem's maneuver.torque_rate_limit, else none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
     p.add_argument("--save", metavar="STEM", help="write STEM.json (summary) and STEM.npz "
@@ -33,45 +35,16 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Solve and print the result (text or JSON)."""
-    problem = load(args)
-    if args.modes < 0:
-        raise ValueError(f"--modes = {args.modes}: must be >= 0")
-    m = problem.maneuver
-    u = problem.units
-    modal = truncate(build_model(problem, args.elements), args.modes)
-    rate = None if args.rate_limit is None else args.rate_limit / to_display(1.0, u.torque)
-    if rate is not None and not rate > 0:
-        raise ValueError(f"--rate-limit = {args.rate_limit}: must be > 0")
 
     def progress(msg: str) -> None:
         print(f"[mintime] {msg}", file=sys.stderr, flush=True)
 
-    res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
-                         transcription=TRANSCRIPTIONS[args.transcription](), mesh=args.mesh,
-                         rate_limit=rate, progress=progress)
-    plant_inertia = problem.structure.total_inertia
-    tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, plant_inertia, m.alpha).tf
+    res = min_time(load(args), args.modes, elements=args.elements,
+                   transcription=args.transcription, mesh=args.mesh,
+                   rate_limit=args.rate_limit, progress=progress)
     if args.plot:
         res.plot(args.plot)
     if args.save:
-        res.save(f"{args.save}.json", f"{args.save}.npz")
-    if args.json:
-        d = res.summary()
-        d.update(problem=problem.name, tf_torque_shaped=tf_shaped, alpha=m.alpha)
-        print(dumps(d))
-        return 0
-    status = "certified optimal (Pontryagin)" if res.certified else "NOT certified"
-    print(f"{problem.name}: minimum-time slew, rigid + {args.modes} flexible modes: {status}")
-    print(f"  tf            {res.tf:.12f} s")
-    print(f"  rigid tf      {res.tf_rigid:.12f} s  (bang-bang on the plant's rigid inertia, "
-          f"+{100 * (res.tf / res.tf_rigid - 1):.4f} %)")
-    print(f"  torque-shaped {tf_shaped:.12f} s  (alpha = {m.alpha:g}, plant inertia)")
-    if res.switch_times:
-        times = ", ".join(f"{s:.9f}" for s in res.switch_times)
-        print(f"  switches      {len(res.switch_times)}: {times}")
-        print(f"  terminal error {res.terminal_error:.2e} (independent DOP853 re-simulation)")
-    for r in res.reasons:
-        print(f"  reason: {r}")
-    print(f"  solved in {res.solve_seconds:.2f} s (collocation {res.collocation.transcription}, "
-          f"{res.collocation.n_intervals} intervals, seed: {res.seed})")
+        res.save(args.save)
+    print(dumps(res.to_dict()) if args.json else res.summary())
     return 0

@@ -1,9 +1,17 @@
 """The front door: one function per job, each taking a problem (or its file) and the options of
-the command line with the same names and meanings, giving the numbers the command prints."""
+the command line with the same names and meanings, giving the numbers the command prints.
 
+Every job returns a :class:`~slewopt.results.JobResult` (``summary()``, ``to_dict()``,
+``save(stem)``, ``load(stem)``, ``plot(file=None)``, ``to_pandas()``, ``units``).
+"""
+
+from slewopt.jobs.compare import ProfileComparison, compare
 from slewopt.jobs.inputs import PAPER_GAINS, as_problem
+from slewopt.jobs.mintime import MinTime, min_time
 from slewopt.jobs.simulate import Simulation, simulate
+from slewopt.jobs.surfaces import SurfaceGrid, surfaces
 from slewopt.jobs.tuning import Tuning, ValidationReport, tune, validate
 
-__all__ = ["PAPER_GAINS", "Simulation", "Tuning", "ValidationReport", "as_problem", "simulate",
-           "tune", "validate"]
+__all__ = ["PAPER_GAINS", "MinTime", "ProfileComparison", "Simulation", "SurfaceGrid",
+           "Tuning", "ValidationReport", "as_problem", "compare", "min_time", "simulate",
+           "surfaces", "tune", "validate"]

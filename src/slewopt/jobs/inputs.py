@@ -14,8 +14,8 @@ from slewopt.problem.load import load_problem
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 
-__all__ = ["PAPER_GAINS", "as_problem", "gains_si", "refuse_rate_limit", "torque_scale",
-           "with_damping"]
+__all__ = ["PAPER_GAINS", "as_problem", "gains_display", "gains_si", "refuse_rate_limit",
+           "torque_scale", "with_damping"]
 
 PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0),
                "exact": (3000.0, 800.0, 0.0)}
@@ -40,6 +40,14 @@ def gains_si(gains: str | Sequence[float] | None, law: str, torque_unit: str,
              flag: str = "--gains") -> tuple[float, float, float]:
     """Gains ``G1,G2,G3`` in the problem's torque unit per rad, per rad/s and dimensionless
     (a text ``"G1,G2,G3"`` or three numbers; ``None``: the paper's for ``law``) -> SI."""
+    vals = gains_display(gains, law, flag)
+    k = 1.0 / to_display(1.0, torque_unit)
+    return vals[0] * k, vals[1] * k, vals[2]
+
+
+def gains_display(gains: str | Sequence[float] | None, law: str,
+                  flag: str = "--gains") -> tuple[float, float, float]:
+    """The three numbers of ``gains`` as given (``None``: the paper's for ``law``), checked."""
     if gains is None:
         vals = PAPER_GAINS[law]
     else:
@@ -50,8 +58,7 @@ def gains_si(gains: str | Sequence[float] | None, law: str, torque_unit: str,
             raise ValueError(f"{flag} = {gains!r}: must be three numbers G1,G2,G3") from None
         if len(vals) != 3:
             raise ValueError(f"{flag} = {gains!r}: must be three numbers G1,G2,G3")
-    k = 1.0 / to_display(1.0, torque_unit)
-    return vals[0] * k, vals[1] * k, vals[2]
+    return vals
 
 
 def with_damping(problem: Problem, damping: float | None, *, ideal: bool = False) -> Problem:

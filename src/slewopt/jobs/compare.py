@@ -1,0 +1,168 @@
+"""The compare job: bang-bang against shaped torque, open loop on the flexible model.
+
+``slewopt.compare(problem)`` is ``slewopt compare PROBLEM``: every standard profile designed with
+the problem's design inertia and torque limit, and the certified minimum-time slew of a smaller
+model, flown on the same plant and evaluated exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+from slewopt.jobs.inputs import as_problem, refuse_rate_limit
+from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.ocp.solve import solve_min_time
+from slewopt.problem.spec import Problem
+from slewopt.problem.units import to_display
+from slewopt.references.catalog import design_inertia_sweep, standard_profiles
+from slewopt.references.compare import compare_profiles
+from slewopt.results import JobResult, text_table
+
+__all__ = ["ProfileComparison", "compare"]
+
+_COLUMNS = ("tf", "time_penalty", "residual_energy", "peak_root_moment", "peak_tip_deflection",
+            "peak_torque", "angle_error", "robustness_width")
+
+
+class ProfileComparison(JobResult):
+    """Open-loop metrics of every profile on one plant (``slewopt.compare``).
+
+    ``to_dict()`` is what ``slewopt compare --json`` prints (``profiles``, the design-inertia
+    sweep, the band level; display units in ``units``); ``live`` is
+    ``(Comparison, InertiaSweep)``; :meth:`table` has one row per profile.
+    """
+
+    kind = "comparison"
+
+    def summary(self) -> str:
+        """The table ``slewopt compare`` prints."""
+        d = self.data
+        u = d["units"]
+        e_unit = u["residual_energy"]
+        head = (f"{d['problem']}: open-loop profiles on rigid + {d['n_flexible']} flexible modes "
+                f"(designed with inertia {d['design_inertia']:.6g} {u['design_inertia']}, plant "
+                f"{d['plant_inertia']:.6g})")
+        rows = []
+        for r in d["profiles"]:
+            band = r["robustness_band"]
+            rows.append([
+                r["name"], f"{r['tf']:.4f}", f"{100 * r['time_penalty']:.1f}",
+                f"{r['residual_energy']:.3e}",
+                "-" if r["peak_root_moment"] is None else f"{r['peak_root_moment']:.2f}",
+                "-" if r["peak_tip_deflection"] is None else f"{r['peak_tip_deflection']:.3f}",
+                f"{r['angle_error']:+.3f}",
+                "none" if band is None else f"{band[0]:.3f}-{band[1]:.3f}",
+            ])
+        tab = text_table(["profile", "tf [s]", "+t %", f"E(tf) [{e_unit}]",
+                          f"|M0| [{u['peak_root_moment']}]",
+                          f"|y_tip| [{u['peak_tip_deflection']}]", f"err [{u['angle_error']}]",
+                          "band"], rows)
+        tail = (f"band: frequency factors around 1 where E(tf) < {d['level']:.3g} {e_unit}; "
+                f"peaks over [0, tf + {d['after_s']:.2f} s]")
+        return "\n".join([head, tab, tail])
+
+    def table(self) -> dict[str, list]:
+        """One row per profile: name and every metric (display units, as :attr:`units`)."""
+        rows = self.data["profiles"]
+        cols: dict[str, list] = {"name": [r["name"] for r in rows]}
+        for c in _COLUMNS:
+            cols[c] = [np.nan if r[c] is None else r[c] for r in rows]
+        return cols
+
+    def figure(self, file=None):
+        """Torque, tip deflection, root moment and the robustness curves of every profile."""
+        cmp, sweep = self.live
+        unit = self.data["units"]["angle_error"]
+        return cmp.plot(file, sweep=sweep, angle_unit=unit, angle_scale=to_display(1.0, unit))
+
+
+def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
+            elements: int = DEFAULT_ELEMENTS, alpha: float | None = None,
+            level: float | None = None, mintime_modes: int = 2) -> ProfileComparison:
+    """Compare bang-bang, torque-shaped and input-shaped profiles open loop
+    (``slewopt compare``).
+
+    Parameters
+    ----------
+    problem : Problem or path
+        The problem, or its TOML file.
+    modes : int
+        Flexible modes of the plant.
+    elements : int
+        Finite elements per beam.
+    alpha : float, optional
+        Shaping parameter of the torque-shaped and versine profiles (default: the problem's).
+    level : float, optional
+        Residual-energy level of the robustness band, the problem's torque unit times rad
+        (default: 1e-3 of bang-bang's).
+    mintime_modes : int
+        Also compare the certified minimum-time slew of the rigid + K-mode model, flown on the
+        full plant (-1: leave it out).
+
+    Returns
+    -------
+    ProfileComparison
+        The metrics of every profile and the design-inertia sweep.
+    """
+    prob = as_problem(problem)
+    refuse_rate_limit(prob, "compare")
+    if modes < 1:
+        raise ValueError(f"--modes = {modes}: must be >= 1")
+    modal = truncate(build_model(prob, elements), modes)
+    profiles = standard_profiles(prob, modal, alpha=alpha)
+    notes = []
+    if mintime_modes >= 0:
+        k = min(mintime_modes, modes)
+        m = prob.maneuver
+        opt = solve_min_time(truncate(modal.model, k), m.start, m.angle, m.torque_limit)
+        if opt.certified:
+            profiles.append(dataclasses.replace(opt.profile(), name=f"minimum-time ({k} modes)"))
+        else:
+            notes.append(f"minimum-time ({k} modes) not certified, left out: "
+                         f"{'; '.join(opt.reasons)}")
+    u = prob.units
+    energy_unit = u.torque  # energy = torque x angle (rad)
+    lvl = None if level is None else level / to_display(1.0, energy_unit)
+    cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl)
+    has_moment = "root_moment" in modal.output_names
+    rows = []
+    for pm in cmp.metrics:
+        lo, hi = pm.robustness.band
+        rows.append({
+            "name": pm.name, "tf": pm.tf, "time_penalty": pm.time_penalty,
+            "residual_energy": to_display(pm.residual_energy, energy_unit),
+            "peak_root_moment": to_display(pm.peak_root_moment, u.torque) if has_moment
+            else None,
+            "peak_tip_deflection": to_display(pm.peak_tip_deflection, u.length) if has_moment
+            else None,
+            "peak_torque": to_display(pm.peak_torque, u.torque),
+            "angle_error": to_display(pm.angle_error, u.angle),
+            "robustness_band": None if math.isnan(lo) else [lo, hi],
+            "robustness_width": pm.robustness.width,
+        })
+    ratios = np.linspace(0.9, 1.1, 21)
+    sweep = design_inertia_sweep(prob, modal, ratios, alpha=alpha)
+    d = {
+        "problem": prob.name, "n_flexible": modes, "n_elements": elements,
+        "units": {"tf": "s", "residual_energy": energy_unit, "peak_root_moment": u.torque,
+                  "peak_tip_deflection": u.length, "peak_torque": u.torque,
+                  "angle_error": u.angle, "robustness_band": "frequency factor",
+                  "design_inertia": u.inertia, "plant_inertia": u.inertia, "level": energy_unit},
+        "level": to_display(cmp.level, energy_unit),
+        "profiles": rows,
+        "design_inertia_sweep": {
+            "ratio": ratios,
+            "angle_error": {k: to_display(1.0, u.angle) * v
+                            for k, v in sweep.angle_error.items()},
+            "residual_energy": {k: to_display(1.0, energy_unit) * v
+                                for k, v in sweep.residual_energy.items()},
+        },
+        "design_inertia": to_display(prob.design_inertia, u.inertia),
+        "plant_inertia": to_display(prob.structure.total_inertia, u.inertia),
+        "after_s": cmp.after, "notes": notes,
+    }
+    return ProfileComparison(d, {}, (cmp, sweep))

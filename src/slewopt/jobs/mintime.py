@@ -1,0 +1,145 @@
+"""The minimum-time job: the true minimum-time rest-to-rest slew, certified or not.
+
+``slewopt.min_time(problem, modes=2)`` is ``slewopt mintime PROBLEM --modes 2``; a
+``maneuver.torque_rate_limit`` in the problem file is honoured (as ``rate_limit``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+
+import numpy as np
+
+from slewopt.jobs.inputs import as_problem
+from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.ocp.result import MinTimeResult
+from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.problem.spec import Problem
+from slewopt.problem.units import to_display
+from slewopt.references.torque_shaped import TorqueShapedProfile
+from slewopt.results import JobResult
+
+__all__ = ["MinTime", "min_time"]
+
+
+class MinTime(JobResult):
+    """A minimum-time slew and the evidence for it (``slewopt.min_time``).
+
+    ``live`` is the :class:`~slewopt.ocp.result.MinTimeResult`; ``to_dict()`` is its
+    summary (SI: the control's ``u_max`` in N m, times in s) with the problem's name, the
+    torque-shaped time and the rate limit in the problem's units; ``arrays`` hold ``t`` [s],
+    ``x`` (modal states), ``u`` [N m] and, when certified, ``sigma`` (the switching function).
+    """
+
+    kind = "min_time"
+
+    @property
+    def result(self) -> MinTimeResult | None:
+        """The solver's result (``None`` for a loaded result)."""
+        return self.live
+
+    @property
+    def tf(self) -> float:
+        """Maneuver time [s]."""
+        return float(self.data["tf"])
+
+    @property
+    def certified(self) -> bool:
+        """Pontryagin's conditions verified."""
+        return bool(self.data["certified"])
+
+    def summary(self) -> str:
+        """The text ``slewopt mintime`` prints."""
+        d = self.data
+        status = "certified optimal (Pontryagin)" if d["certified"] else "NOT certified"
+        lines = [f"{d['problem']}: minimum-time slew, rigid + {d['n_flexible']} flexible modes: "
+                 f"{status}",
+                 f"  tf            {d['tf']:.12f} s",
+                 f"  rigid tf      {d['tf_rigid']:.12f} s  (bang-bang on the plant's rigid "
+                 f"inertia, +{100 * (d['tf'] / d['tf_rigid'] - 1):.4f} %)",
+                 f"  torque-shaped {d['tf_torque_shaped']:.12f} s  (alpha = {d['alpha']:g}, "
+                 "plant inertia)"]
+        if d["rate_limit"] is not None:
+            lines.append(f"  rate limit    |du/dt| <= {d['rate_limit']:g} "
+                         f"{d['units']['rate_limit']}")
+        if d["switch_times"]:
+            times = ", ".join(f"{s:.9f}" for s in d["switch_times"])
+            lines.append(f"  switches      {len(d['switch_times'])}: {times}")
+            lines.append(f"  terminal error {d['terminal_error']:.2e} (independent DOP853 "
+                         "re-simulation)")
+        lines += [f"  reason: {r}" for r in d["reasons"]]
+        c = d["collocation"]
+        lines.append(f"  solved in {d['solve_seconds']:.2f} s (collocation {c['transcription']}, "
+                     f"{c['n_intervals']} intervals, seed: {d['seed']})")
+        return "\n".join(lines)
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The torque history: time [s] and torque [N m]."""
+        return {"t": self.arrays["t"], "u": self.arrays["u"]}
+
+    def figure(self, file=None):
+        """Control with its switches, switching function, hub angle and tip deflection."""
+        return self.live.plot(file)
+
+
+def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
+             elements: int = DEFAULT_ELEMENTS, transcription: str = "trapezoidal",
+             mesh: int | None = None, rate_limit: float | None = None,
+             progress: Callable[[str], None] | None = None) -> MinTime:
+    """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
+
+    Parameters
+    ----------
+    problem : Problem or path
+        The problem, or its TOML file.
+    modes : int
+        Flexible modes of the model (0: the rigid body).
+    elements : int
+        Finite elements per beam.
+    transcription : str
+        ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
+    mesh : int, optional
+        Collocation intervals (default: scaled to the highest mode).
+    rate_limit : float, optional
+        Torque-rate limit ``|du/dt|`` in the problem's torque unit per second (default: the
+        problem's ``maneuver.torque_rate_limit``, else none).
+    progress : callable, optional
+        Called with a line per stage of the pipeline.
+
+    Returns
+    -------
+    MinTime
+        The slew, certified optimal or with the reasons it is not.
+    """
+    prob = as_problem(problem)
+    if modes < 0:
+        raise ValueError(f"--modes = {modes}: must be >= 0")
+    if transcription not in TRANSCRIPTIONS:
+        raise ValueError(f"--transcription = {transcription!r}: must be one of "
+                         f"{', '.join(sorted(TRANSCRIPTIONS))}")
+    m = prob.maneuver
+    u = prob.units
+    k = 1.0 / to_display(1.0, u.torque)
+    if rate_limit is None:
+        rate = m.torque_rate_limit
+    else:
+        rate = rate_limit * k
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"--rate-limit = {rate_limit}: must be a finite number > 0")
+    modal = truncate(build_model(prob, elements), modes)
+    res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
+                         transcription=TRANSCRIPTIONS[transcription](), mesh=mesh,
+                         rate_limit=rate, progress=progress)
+    tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
+                                    m.alpha).tf
+    d = res.summary()
+    d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha,
+             rate_limit=None if rate is None else to_display(rate, u.torque),
+             units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",
+                    "u_max": "N*m", "rate_limit": f"{u.torque}/s"})
+    arrays = {"t": res.t, "x": res.x, "u": res.u}
+    if res.sigma is not None:
+        arrays["sigma"] = res.sigma
+    return MinTime(d, arrays, res)

@@ -1,0 +1,189 @@
+"""The surfaces job: the paper's Figs 5 and 6 (and 7, with ``mu_gains``) over (alpha, u_max).
+
+``slewopt.surfaces(problem)`` is ``slewopt surfaces PROBLEM``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from slewopt.design.sweeps import mu_surface
+from slewopt.jobs.inputs import as_problem, gains_display, gains_si, refuse_rate_limit
+from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.problem.spec import Problem
+from slewopt.problem.units import to_display
+from slewopt.references.response import final_states
+from slewopt.references.surfaces import profile_surfaces
+from slewopt.references.torque_shaped import TorqueShapedProfile
+from slewopt.references.versine import VersineProfile
+from slewopt.results import JobResult
+
+__all__ = ["FAMILIES", "SurfaceGrid", "surfaces"]
+
+FAMILIES = {"torque-shaped": TorqueShapedProfile, "versine": VersineProfile}
+
+
+class SurfaceGrid(JobResult):
+    """Maneuver time, residual energy (and max mu) over the (alpha, u_max) grid.
+
+    ``to_dict()`` is what ``slewopt surfaces --json`` prints (display units); ``live`` is
+    ``(Surfaces, MuSurface or None)``; :meth:`table` has one row per grid point.
+    """
+
+    kind = "surfaces"
+
+    def summary(self) -> str:
+        """The text ``slewopt surfaces`` prints."""
+        d = self.data
+        u = d["units"]
+        tf = np.asarray(d["tf"], float)
+        e = np.asarray(d["residual_energy"], float)
+        umax = d["u_max"]
+        ratios = np.asarray(d["ratio_alpha0_over_alpha01_along_umax"], float)
+        n = len(d["alpha"])
+        lines = [f"{d['problem']}: {d['family']} surfaces on a {n} x {len(umax)} grid, rigid + "
+                 f"{d['n_flexible']} flexible modes",
+                 f"  alpha in [0, {d['alpha'][-1]:g}], u_max in [{umax[0]:.4g}, "
+                 f"{umax[-1]:.4g}] {u['u_max']}",
+                 f"  t_f from {tf.min():.3f} to {tf.max():.3f} s; residual energy from "
+                 f"{e.min():.3e} to {e.max():.3e} {u['residual_energy']}",
+                 f"  at u_max = {d['torque_limit']:.4g} {u['u_max']}: E(t_f) = "
+                 f"{d['energy_alpha0']:.3e} {u['residual_energy']} at alpha = 0, "
+                 f"{d['energy_alpha01']:.3e} at alpha = 0.1: ratio "
+                 f"{d['ratio_alpha0_over_alpha01']:.1f}"]
+        q = np.percentile(ratios, [10, 50, 90])
+        lines.append(f"  E(alpha = 0) / E(alpha = 0.1) along the u_max axis: median "
+                     f"{q[1]:.3g}, 10-90 % range {q[0]:.3g} to {q[2]:.3g}")
+        if "mu_max_deg_s" in d:
+            md = np.asarray(d["mu_max_deg_s"], float)
+            g = ",".join(f"{v:g}" for v in d["mu_gains"])
+            col = d["mu_max_at_torque_limit_deg_s"]
+            lines.append(f"  Fig 7, gains {g}: max mu from {md.min():.3g} to {md.max():.3g} "
+                         f"deg/s; at u_max = {d['torque_limit']:.4g} {u['u_max']}: "
+                         f"{col['alpha_0']:.3g} deg/s at alpha = 0, {col['alpha_max']:.3g} at "
+                         f"alpha = {d['alpha'][-1]:g}")
+        return "\n".join(lines)
+
+    def table(self) -> dict[str, np.ndarray]:
+        """One row per grid point: alpha, u_max, t_f, residual energy (and max mu), display
+        units."""
+        d = self.data
+        A, U = np.meshgrid(np.asarray(d["alpha"], float), np.asarray(d["u_max"], float),
+                           indexing="ij")
+        cols = {"alpha": A.ravel(), "u_max": U.ravel(),
+                "tf": np.asarray(d["tf"], float).ravel(),
+                "residual_energy": np.asarray(d["residual_energy"], float).ravel()}
+        if "mu_max_deg_s" in d:
+            cols["mu_max_deg_s"] = np.asarray(d["mu_max_deg_s"], float).ravel()
+        return cols
+
+    def figure(self, file=None):
+        """Figs 5 and 6 side by side."""
+        surf, _ = self.live
+        u = self.data["units"]
+        return surf.plot(file, torque_unit=u["u_max"],
+                         torque_scale=to_display(1.0, u["u_max"]),
+                         energy_unit=u["residual_energy"],
+                         energy_scale=to_display(1.0, u["residual_energy"]))
+
+    def plot_mu(self, file=None):
+        """Fig 7 (needs ``mu_gains``)."""
+        _, mu = self.live
+        if mu is None:
+            raise ValueError("plot_mu: needs mu_gains (Fig 7 depends on the gains)")
+        unit = self.data["units"]["u_max"]
+        return mu.plot(file, torque_unit=unit, torque_scale=to_display(1.0, unit))
+
+
+def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
+             elements: int = DEFAULT_ELEMENTS, grid: int = 50, alpha_max: float = 0.24,
+             umax_range: Sequence[float] = (0.25, 2.5), family: str = "torque-shaped",
+             mu_gains: str | Sequence[float] | None = None,
+             mu_rate: float = 1000.0) -> SurfaceGrid:
+    """Maneuver time (Fig 5) and residual energy (Fig 6) over alpha and u_max
+    (``slewopt surfaces``).
+
+    Parameters
+    ----------
+    problem : Problem or path
+        The problem, or its TOML file.
+    modes : int
+        Flexible modes.
+    elements : int
+        Finite elements per beam.
+    grid : int
+        Points per axis.
+    alpha_max : float
+        Largest alpha, in (0, 0.25).
+    umax_range : pair of float
+        ``LO, HI`` of u_max as multiples of the problem's torque limit.
+    family : str
+        ``"torque-shaped"`` or ``"versine"``.
+    mu_gains : str or sequence of float, optional
+        Also Fig 7, max mu of Eq 22 along each reference, for these law II gains (problem
+        units, g2 > 0).
+    mu_rate : float
+        Samples per second along each reference for Fig 7.
+
+    Returns
+    -------
+    SurfaceGrid
+        The surfaces and their headline ratios.
+    """
+    prob = as_problem(problem)
+    refuse_rate_limit(prob, "surfaces")
+    if grid < 2:
+        raise ValueError(f"--grid = {grid}: must be >= 2")
+    if not 0 < alpha_max < 0.25:
+        raise ValueError(f"--alpha-max = {alpha_max}: must be in (0, 0.25)")
+    lo, hi = (float(v) for v in umax_range)
+    if not 0 < lo < hi:
+        raise ValueError(f"--umax-range = {lo} {hi}: need 0 < LO < HI")
+    if family not in FAMILIES:
+        raise ValueError(f"--family = {family!r}: must be one of {', '.join(sorted(FAMILIES))}")
+    m = prob.maneuver
+    modal = truncate(build_model(prob, elements), modes)
+    inertia = prob.design_inertia
+    make = FAMILIES[family]
+    alpha = np.linspace(0.0, alpha_max, grid)
+    u_max = np.linspace(lo, hi, grid) * m.torque_limit
+    surf = profile_surfaces(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
+                            alpha, u_max, family=family)
+    un = prob.units
+    e_scale = to_display(1.0, un.torque)
+    # the paper's headline: alpha = 0.1 against alpha = 0 at the problem's u_max
+    pair = [make(m.angle, m.torque_limit, inertia, a, m.start) for a in (0.0, 0.1)]
+    e0, e1 = modal.energy(final_states(modal, pair))
+    # ... and along the whole u_max axis (the ratio swings with where the modes' lobes fall)
+    line = [make(m.angle, u, inertia, a, m.start) for a in (0.0, 0.1) for u in u_max]
+    e_line = modal.energy(final_states(modal, line)).reshape(2, -1)
+    d = {
+        "problem": prob.name, "family": family, "n_flexible": modes,
+        "alpha": alpha, "u_max": u_max * e_scale,
+        "units": {"u_max": un.torque, "tf": "s", "residual_energy": un.torque,
+                  "torque_limit": un.torque},
+        "tf": surf.tf, "residual_energy": surf.residual_energy * e_scale,
+        "ratio_alpha0_over_alpha01": float(e0 / e1),
+        "ratio_alpha0_over_alpha01_along_umax": e_line[0] / e_line[1],
+        "torque_limit": m.torque_limit * e_scale, "energy_alpha0": float(e0) * e_scale,
+        "energy_alpha01": float(e1) * e_scale,
+    }
+    mu = None
+    if mu_gains is not None:
+        g = np.array(gains_si(mu_gains, "II", un.torque, flag="--mu-gains"))
+        if not g[1] > 0:
+            raise ValueError(f"--mu-gains = {mu_gains!r}: g2 must be > 0 (Eq 22)")
+        jb = prob.beam_inertia
+        mu = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start), alpha,
+                        u_max, g, jb, rate=mu_rate)
+        mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
+                             alpha[[0, -1]], np.array([m.torque_limit]), g, jb,
+                             rate=mu_rate).mu_max[:, 0]
+        d["mu_max_deg_s"] = np.degrees(mu.mu_max)
+        d["mu_gains"] = list(gains_display(mu_gains, "II", "--mu-gains"))
+        d["mu_max_at_torque_limit_deg_s"] = {"alpha_0": float(np.degrees(mu_line[0])),
+                                             "alpha_max": float(np.degrees(mu_line[1]))}
+    return SurfaceGrid(d, {}, (surf, mu))
