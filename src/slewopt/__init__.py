@@ -23,9 +23,9 @@ __version__ = "0.1.0"
 _FRONT_DOOR = {
     "load_problem": "slewopt.problem.load",
     "min_time": "slewopt.jobs.mintime",
-    "compare": "slewopt.jobs.compare",
-    "surfaces": "slewopt.jobs.surfaces",
-    "simulate": "slewopt.jobs.simulate",
+    "compare": "slewopt.jobs.comparison",
+    "surfaces": "slewopt.jobs.surface_maps",
+    "simulate": "slewopt.jobs.simulation",
     "tune": "slewopt.jobs.tuning",
     "validate": "slewopt.jobs.tuning",
     "load_result": "slewopt.results",

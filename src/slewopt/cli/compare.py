@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
-from slewopt.jobs.compare import compare
+from slewopt.jobs.comparison import compare
 from slewopt.model import DEFAULT_ELEMENTS
 
 __all__ = ["register", "run"]

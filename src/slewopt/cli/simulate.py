@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.inputs import PAPER_GAINS, gains_si
-from slewopt.jobs.simulate import simulate
+from slewopt.jobs.simulation import simulate
 from slewopt.loop.experiment import LAWS
 from slewopt.model import DEFAULT_ELEMENTS
 

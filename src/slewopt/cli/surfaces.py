@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from slewopt.cli.common import add_problem_argument, dumps, load
-from slewopt.jobs.surfaces import FAMILIES, surfaces
+from slewopt.jobs.surface_maps import FAMILIES, surfaces
 from slewopt.model import DEFAULT_ELEMENTS
 
 __all__ = ["register", "run"]

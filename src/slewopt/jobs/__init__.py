@@ -5,11 +5,11 @@ Every job returns a :class:`~slewopt.results.JobResult` (``summary()``, ``to_dic
 ``save(stem)``, ``load(stem)``, ``plot(file=None)``, ``to_pandas()``, ``units``).
 """
 
-from slewopt.jobs.compare import ProfileComparison, compare
+from slewopt.jobs.comparison import ProfileComparison, compare
 from slewopt.jobs.inputs import PAPER_GAINS, as_problem
 from slewopt.jobs.mintime import MinTime, min_time
-from slewopt.jobs.simulate import Simulation, simulate
-from slewopt.jobs.surfaces import SurfaceGrid, surfaces
+from slewopt.jobs.simulation import Simulation, simulate
+from slewopt.jobs.surface_maps import SurfaceGrid, surfaces
 from slewopt.jobs.tuning import Tuning, ValidationReport, tune, validate
 
 __all__ = ["PAPER_GAINS", "MinTime", "ProfileComparison", "Simulation", "SurfaceGrid",

@@ -15,7 +15,11 @@ import numpy as np
 
 from slewopt.model.modal import ModalModel, scale_frequencies
 from slewopt.references.profile import Profile
-from slewopt.references.response import final_states, open_loop_response
+from slewopt.references.response import (
+    final_states,
+    final_states_on_plants,
+    open_loop_response,
+)
 
 __all__ = [
     "Comparison",
@@ -86,7 +90,8 @@ def frequency_robustness(
     if factors.ndim != 1 or np.any(np.diff(factors) <= 0) or not factors[0] < 1 < factors[-1]:
         raise ValueError("factors must be strictly increasing and bracket 1")
     plants = [scale_frequencies(modal, f) for f in factors]
-    energy = np.array([pl.energy(final_states(pl, [profile])[0]) for pl in plants])
+    finals = final_states_on_plants(plants, profile)
+    energy = np.array([pl.energy(x) for pl, x in zip(plants, finals, strict=True)])
     nominal = float(modal.energy(final_states(modal, [profile])[0]))
     if nominal >= level:
         return RobustnessCurve(factors, energy, level, (np.nan, np.nan))

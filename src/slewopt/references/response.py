@@ -25,6 +25,7 @@ from slewopt.references.profile import Profile, Segment
 __all__ = [
     "OpenLoopResponse",
     "final_states",
+    "final_states_on_plants",
     "open_loop_response",
     "orbit",
     "propagate_autonomous",
@@ -264,3 +265,31 @@ def final_states(modal: ModalModel, profiles: Sequence[Profile]) -> np.ndarray:
             x = np.einsum("pij,pj->pi", E, xz)[:, :n]
         out[members] = x
     return out
+
+
+def final_states_on_plants(plants: Sequence[ModalModel], profile: Profile) -> np.ndarray:
+    """Exact modal states at ``tf`` of one profile on many plants of the same size (one batched
+    matrix exponential per torque piece, e.g. a robustness study's plants).
+
+    Parameters
+    ----------
+    plants : sequence of ModalModel
+        The plants, each starting at rest and undeformed at the profile's ``start``; all with
+        the same number of states.
+    profile : Profile
+        The torque.
+
+    Returns
+    -------
+    ndarray, shape (len(plants), n_states)
+    """
+    n = plants[0].A.shape[0]
+    if any(pl.A.shape[0] != n for pl in plants):
+        raise ValueError("plants must all have the same number of states")
+    x = np.stack([pl.rest_state(profile.start) for pl in plants])
+    for seg in profile.segments():
+        augs, zs = zip(*(_augmented(pl.A, pl.B[:, 0], seg) for pl in plants), strict=True)
+        E = scipy.linalg.expm(np.stack(augs) * (seg.t1 - seg.t0))
+        xz = np.concatenate([x, np.stack(zs)], axis=1)
+        x = np.einsum("pij,pj->pi", E, xz)[:, :n]
+    return x
