@@ -4,8 +4,8 @@ A sliding hub stops when its rate reaches zero; a stuck hub breaks away when the
 it reaches the Coulomb level ``c1`` (Eq 23). :func:`resolve_phase_changes` is the algorithm, for
 any plant that can scan a phase and give its state at a time: scan the phase in equal pieces for
 a sign change of its guard, locate it by safeguarded Newton iterations, switch phase, go on.
-:func:`_resolve_events` runs it on the exact linear plant; :func:`_resolve_one` and
-:func:`_resolve_batch` are the same algorithm on the Taylor series of the exact solution over one
+:func:`resolve_events` runs it on the exact linear plant; :func:`resolve_one` and
+:func:`resolve_batch` are the same algorithm on the Taylor series of the exact solution over one
 scan piece (no matrix exponential per trial time), for one member and vectorized over many.
 """
 
@@ -117,7 +117,7 @@ def resolve_phase_changes(
             return x, mode, count
 
 
-def _resolve_events(plant: FrictionPlant, x0: np.ndarray, mode: float, w: float, h: float,
+def resolve_events(plant: FrictionPlant, x0: np.ndarray, mode: float, w: float, h: float,
                     max_events: int, t0: float, n_scan: int = 8) -> tuple[np.ndarray, float, int]:
     """:func:`resolve_phase_changes` on the exact linear plant (matrix exponentials)."""
     c1 = plant.c1
@@ -156,7 +156,7 @@ def _locate(rc: list[float], stuck: bool, mode: float, w: float, c1: float, wd: 
 
     ``rc`` are the guard row's coefficients along the exact solution in ``t = tau / wd``,
     highest power first; ``g_lo``, ``g_hi`` the guard at the piece's ends. The same safeguarded
-    Newton iteration as :func:`_resolve_events`. Returns ``(tau, wrong_way)``, ``wrong_way``
+    Newton iteration as :func:`resolve_events`. Returns ``(tau, wrong_way)``, ``wrong_way``
     when a slide would start against its direction (the bearing then holds the hub).
     """
 
@@ -199,13 +199,13 @@ def _taylor(bs: BatchSteps, ph: np.ndarray, q: np.ndarray, Z: np.ndarray,
     return np.einsum("ak,akn->an", t[:, None] ** bs.powers, S)
 
 
-def _resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarray,
+def resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarray,
                    w: np.ndarray, c1: np.ndarray, a: np.ndarray, a2: np.ndarray,
                    hold: np.ndarray, h: float, max_events: int,
                    t0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Propagate several members over one substep, locating every bearing phase change.
 
-    The algorithm of :func:`_resolve_events`, vectorized over the members (one phase change
+    The algorithm of :func:`resolve_events`, vectorized over the members (one phase change
     of every member per round): each phase is scanned in ``n_scan`` exact pieces for a sign
     change of its guard, which is then located by safeguarded Newton iterations (per member,
     :func:`_locate`) on the exact solution written as its Taylor series over the piece.
@@ -318,10 +318,10 @@ def _resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndar
     return x, mode, count
 
 
-def _resolve_one(bs: BatchSteps, q: int, x0: np.ndarray, mode: float, w: float, c1: float,
+def resolve_one(bs: BatchSteps, q: int, x0: np.ndarray, mode: float, w: float, c1: float,
                  a: np.ndarray, a2: float, hold: np.ndarray, h: float, max_events: int,
                  t0: float) -> tuple[np.ndarray, float, int]:
-    """One member over one substep: :func:`_resolve_batch` for a single member, without the
+    """One member over one substep: :func:`resolve_batch` for a single member, without the
     gathers (cheaper when few members meet an event at once). The guard at the scan points
     comes from :attr:`BatchSteps.GE` and only the states needed are formed."""
     n = x0.size

@@ -40,7 +40,7 @@ from slewopt.loop.events import resolve_phase_changes
 from slewopt.loop.laws import Reference
 from slewopt.loop.nonlinear_plant import METHODS, NonlinearPlant, nonlinear_plant
 from slewopt.loop.sensors import quantize
-from slewopt.loop.simulate import LoopConfig, SimulationHistory, _controller
+from slewopt.loop.simulate import LoopConfig, SimulationHistory, control_law
 from slewopt.problem.spec import Problem
 
 __all__ = [
@@ -129,7 +129,7 @@ def _phase_state(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float,
     return plant.slide(x0, w - mode * plant.c1, tau, 1)[0]
 
 
-def _resolve_events(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float, h: float,
+def resolve_events(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float, h: float,
                     max_events: int, t0: float, log: Callable[[float, float], None],
                     n_scan: int = 8) -> tuple[np.ndarray, float, int]:
     """Propagate over ``h`` from ``x0``, locating every bearing phase change: the algorithm of
@@ -348,7 +348,7 @@ def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
         if has_rq and sens.gauge is None and sens.gauge_noise == 0:
             rq_meas = rq_now
         ref = tuple(v[k:k + 1] for v in ref_all)
-        u_cmd = float(_controller(g[None, :], ref, theta_m, rate_m, np.array([rq_meas]))[0])
+        u_cmd = float(control_law(g[None, :], ref, theta_m, rate_m, np.array([rq_meas]))[0])
         u = min(max(u_cmd, -config.u_max), config.u_max)
         w = u + float(dist[k])
         if friction and st["mode"] == 0:
@@ -378,7 +378,7 @@ def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
                 if hit.any():
                     b = int(np.argmax(hit))
                     start = st["x"] if b == 0 else X[b - 1]
-                    xe, new_mode, ne = _resolve_events(plant, start, mode, w, h,
+                    xe, new_mode, ne = resolve_events(plant, start, mode, w, h,
                                                        config.max_events, (st["j"] + b) * h,
                                                        note)
                     st["events"] += ne

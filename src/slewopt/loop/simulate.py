@@ -19,7 +19,7 @@ transitions) and, inside the first piece whose end has the guard's sign changed,
 Newton iterations on the exact solution written as its Taylor series over the piece (precomputed
 matrices, checked against the matrix exponential to round-off when built; a plant whose series
 would not converge falls back to a fresh matrix exponential per trial time,
-:func:`_resolve_events`). A few simultaneous events are located member by member, many at once in
+:func:`resolve_events`). A few simultaneous events are located member by member, many at once in
 vectorized rounds.
 
 Resolution limits, by design: a phase change is detected when the guard has changed sign at the
@@ -42,9 +42,9 @@ import numpy as np
 
 from slewopt.loop.events import (
     SimulationError,
-    _resolve_batch,
-    _resolve_events,
-    _resolve_one,
+    resolve_batch,
+    resolve_events,
+    resolve_one,
     resolve_phase_changes,
 )
 from slewopt.loop.laws import Reference
@@ -159,7 +159,7 @@ class SimulationHistory:
     h: float = 0.0
 
 
-def _controller(gains: np.ndarray, ref: tuple, theta_m, rate_m, rq_m) -> np.ndarray:
+def control_law(gains: np.ndarray, ref: tuple, theta_m, rate_m, rq_m) -> np.ndarray:
     u_r, th_r, w_r, rq_r = ref
     return u_r - (gains[:, 0] * (theta_m - th_r) + gains[:, 1] * (rate_m - w_r)
                   + gains[:, 2] * (rq_m - rq_r))
@@ -310,16 +310,16 @@ def simulate_loop(
         """Members ``p`` over one substep from ``xs``, every phase change located."""
         fast = ok_m[p]
         if fast.all():
-            return _resolve_batch(bs, q_of[p], xs, md, wp, c1_m[p], a_m[p], a2_m[p], hold_m[p],
+            return resolve_batch(bs, q_of[p], xs, md, wp, c1_m[p], a_m[p], a2_m[p], hold_m[p],
                                   h, config.max_events, t0)
         xe, me, ne = np.array(xs), np.array(md), np.zeros(p.size, dtype=int)
         if fast.any():
             f = np.flatnonzero(fast)
-            xe[f], me[f], ne[f] = _resolve_batch(bs, q_of[p[f]], xs[f], md[f], wp[f],
+            xe[f], me[f], ne[f] = resolve_batch(bs, q_of[p[f]], xs[f], md[f], wp[f],
                                                  c1_m[p[f]], a_m[p[f]], a2_m[p[f]],
                                                  hold_m[p[f]], h, config.max_events, t0[f])
         for i in np.flatnonzero(~fast):  # series not usable: a matrix exponential per trial
-            xe[i], me[i], ne[i] = _resolve_events(pb.member(int(p[i])), xs[i], float(md[i]),
+            xe[i], me[i], ne[i] = resolve_events(pb.member(int(p[i])), xs[i], float(md[i]),
                                                   float(wp[i]), h, config.max_events,
                                                   float(t0[i]))
         return xe, me, ne
@@ -339,10 +339,10 @@ def simulate_loop(
         zt = np.empty(n + 1)
         while True:
             if ok_m[pa]:
-                xe, md, ne = _resolve_one(bs, qa, xs, md, wp, cp, a_m[pa], float(a2_m[pa]),
+                xe, md, ne = resolve_one(bs, qa, xs, md, wp, cp, a_m[pa], float(a2_m[pa]),
                                           hold_m[pa], h, config.max_events, (j0 + i) * h)
             else:  # series not usable: a matrix exponential per trial time
-                xe, md, ne = _resolve_events(pb.member(pa), xs, md, wp, h, config.max_events,
+                xe, md, ne = resolve_events(pb.member(pa), xs, md, wp, h, config.max_events,
                                              (j0 + i) * h)
             events += ne
             Xb[pa, i] = xe
@@ -472,7 +472,7 @@ def simulate_loop(
         else:
             rate_m = rate_h[:, j0].copy()
         ref = tuple(v[k] for v in ref_all)
-        u_cmd = _controller(gains, ref, theta_m, rate_m, rq_meas)
+        u_cmd = control_law(gains, ref, theta_m, rate_m, rq_meas)
         u = np.clip(u_cmd, -config.u_max, config.u_max)
         if n_rand:
             if k % chunk == 0:

@@ -136,7 +136,7 @@ class BangBang:
 # --------------------------------------------------------------------------------------------
 
 
-def _as_system(A: ArrayLike, B: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def as_system(A: ArrayLike, B: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     A = np.asarray(A, float)
     b = np.asarray(B, float).reshape(-1)
     n = A.shape[0]
@@ -146,7 +146,7 @@ def _as_system(A: ArrayLike, B: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     return A, b
 
 
-def _arc_map(A: NDArray[np.float64], b: NDArray[np.float64], h: float,
+def arc_map(A: NDArray[np.float64], b: NDArray[np.float64], h: float,
              u: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(Phi, g)`` with ``x(h) = Phi x(0) + g`` under constant ``u``: expm of the augmented
     matrix ``[[A, b u], [0, 0]] h``."""
@@ -158,23 +158,23 @@ def _arc_map(A: NDArray[np.float64], b: NDArray[np.float64], h: float,
     return E[:n, :n], E[:n, n]
 
 
-def _arc_maps(A: NDArray[np.float64], b: NDArray[np.float64],
+def arc_maps(A: NDArray[np.float64], b: NDArray[np.float64],
               bang: BangBang) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """:func:`_arc_map` of every arc of ``bang``."""
-    return [_arc_map(A, b, t1 - t0, u) for t0, t1, u in bang.segments()]
+    """:func:`arc_map` of every arc of ``bang``."""
+    return [arc_map(A, b, t1 - t0, u) for t0, t1, u in bang.segments()]
 
 
 _Maps = list[tuple[NDArray[np.float64], NDArray[np.float64]]]
 
 
-def _final_state(x0: NDArray[np.float64], maps: _Maps) -> NDArray[np.float64]:
+def final_state(x0: NDArray[np.float64], maps: _Maps) -> NDArray[np.float64]:
     x = np.array(x0, float)
     for Phi, g in maps:
         x = Phi @ x + g
     return x
 
 
-def _jacobian(A: NDArray[np.float64], b: NDArray[np.float64], bang: BangBang,
+def switch_jacobian(A: NDArray[np.float64], b: NDArray[np.float64], bang: BangBang,
               maps: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
               x_tf: NDArray[np.float64]) -> NDArray[np.float64]:
     """Terminal Jacobian from the arc maps: ``expm(A (tf - t_i))`` is the product of the
@@ -208,8 +208,8 @@ def propagate(A: ArrayLike, B: ArrayLike, x0: ArrayLike, bang: BangBang) -> NDAr
         The state at ``bang.tf``: one :func:`scipy.linalg.expm` of the augmented matrix
         ``[[A, B u], [0, 0]] h`` per arc of length ``h``, exact to round-off.
     """
-    A, b = _as_system(A, B)
-    return _final_state(np.asarray(x0, float), _arc_maps(A, b, bang))
+    A, b = as_system(A, B)
+    return final_state(np.asarray(x0, float), arc_maps(A, b, bang))
 
 
 def terminal_jacobian(A: ArrayLike, B: ArrayLike, x0: ArrayLike,
@@ -230,9 +230,9 @@ def terminal_jacobian(A: ArrayLike, B: ArrayLike, x0: ArrayLike,
     ndarray, shape (n, N + 1)
         Columns for ``t_1, ..., t_N`` and last ``tf``.
     """
-    A, b = _as_system(A, B)
-    maps = _arc_maps(A, b, bang)
-    return _jacobian(A, b, bang, maps, _final_state(np.asarray(x0, float), maps))
+    A, b = as_system(A, B)
+    maps = arc_maps(A, b, bang)
+    return switch_jacobian(A, b, bang, maps, final_state(np.asarray(x0, float), maps))
 
 
 def state_weights(x0: ArrayLike, xf: ArrayLike, tf: float) -> NDArray[np.float64]:
@@ -280,7 +280,7 @@ def _powers(E: NDArray[np.float64], count: int) -> NDArray[np.float64]:
     return out
 
 
-def _expm_grid(A: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+def expm_grid(A: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
     """``expm(A tau_j)`` for a uniform grid ``tau_j = j h``.
 
     Two matrix exponentials and about ``2 sqrt(m)`` small products: ``expm(A (a q + i) h) =

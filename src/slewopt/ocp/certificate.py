@@ -15,7 +15,7 @@ import scipy.integrate
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from slewopt.ocp.bangbang import BangBang, _as_system, _expm_grid, state_weights, terminal_error
+from slewopt.ocp.bangbang import BangBang, as_system, expm_grid, state_weights, terminal_error
 
 __all__ = ["Certificate", "certify"]
 
@@ -153,7 +153,7 @@ def certify(
     -------
     Certificate
     """
-    A, b = _as_system(A, B)
+    A, b = as_system(A, B)
     x0 = np.asarray(x0, float)
     xf = np.asarray(xf, float)
     n = A.shape[0]
@@ -198,7 +198,7 @@ def certify(
 
     # Switching function on the grid.
     t = np.linspace(0.0, tf, n_grid)
-    E = _expm_grid(A, tf - t[::-1])[::-1]  # E[j] = expm(A (tf - t_j))
+    E = expm_grid(A, tf - t[::-1])[::-1]  # E[j] = expm(A (tf - t_j))
     sigma = E @ b @ lam_f
     lam_t = np.einsum("jik,i->jk", E, lam_f)  # lambda(t_j) = E_j^T lambda_f
     sig_sw = np.array([lam_f @ r for r in rows[:-1]])

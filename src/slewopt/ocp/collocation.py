@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sps
 
-from slewopt.ocp.mesh import _Layout
+from slewopt.ocp.mesh import MeshLayout
 from slewopt.ocp.nlp import Transcription
 
 __all__ = ["HermiteSimpson", "Radau", "Trapezoidal"]
@@ -29,7 +29,7 @@ class Trapezoidal(Transcription):
 
     name: ClassVar[str] = "trapezoidal"
 
-    def _layout(self, mesh: np.ndarray) -> _Layout:
+    def _layout(self, mesh: np.ndarray) -> MeshLayout:
         N = mesh.size - 1
         h = np.diff(mesh)
         Mx = np.zeros((N + 1, N))
@@ -41,7 +41,7 @@ class Trapezoidal(Transcription):
         W[:-1] += 0.5 * h
         W[1:] += 0.5 * h
         idx = np.arange(N + 1)
-        return _Layout(
+        return MeshLayout(
             tau_x=mesh.copy(), tau_u=mesh.copy(), fx=idx, fu=idx, Mx=Mx, Mf=Mf, weights=W,
             ctrl_local=np.array([0.0, 1.0]),
             interval_ctrl=np.column_stack([idx[:-1], idx[1:]]), nodes=idx,
@@ -63,7 +63,7 @@ class HermiteSimpson(Transcription):
     compressed: bool = False
     name: ClassVar[str] = "hermite-simpson"
 
-    def _layout(self, mesh: np.ndarray) -> _Layout:
+    def _layout(self, mesh: np.ndarray) -> MeshLayout:
         N = mesh.size - 1
         h = np.diff(mesh)
         tau_mid = 0.5 * (mesh[:-1] + mesh[1:])
@@ -87,7 +87,7 @@ class HermiteSimpson(Transcription):
                 Hx[k, k] = Hx[k + 1, k] = 0.5
                 Hf[k, k], Hf[k + 1, k] = h[k] / 8, -h[k] / 8
             idx = np.arange(N + 1)
-            return _Layout(
+            return MeshLayout(
                 tau_x=mesh.copy(), tau_u=tau_u, fx=idx, fu=idx, Mx=Mx, Mf=Mf, weights=Wq,
                 ctrl_local=np.array([0.0, 0.5, 1.0]), interval_ctrl=ctrl, nodes=idx,
                 Hx=Hx, Hf=Hf, hu=N + 1 + np.arange(N),
@@ -107,7 +107,7 @@ class HermiteSimpson(Transcription):
             Mx[mid, c], Mx[k, c], Mx[k + 1, c] = 1.0, -0.5, -0.5
             Mf[k, c], Mf[k + 1, c] = h[k] / 8, -h[k] / 8
         idx = np.arange(P)
-        return _Layout(
+        return MeshLayout(
             tau_x=np.concatenate([mesh, tau_mid]), tau_u=tau_u, fx=idx, fu=idx, Mx=Mx, Mf=Mf,
             weights=Wq, ctrl_local=np.array([0.0, 0.5, 1.0]), interval_ctrl=ctrl,
             nodes=np.arange(N + 1),
@@ -132,7 +132,7 @@ class Radau(Transcription):
         if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
             raise ValueError(f"degree = {self.degree!r}: must be an integer in [1, 9]")
 
-    def _layout(self, mesh: np.ndarray) -> _Layout:
+    def _layout(self, mesh: np.ndarray) -> MeshLayout:
         d = self.degree
         N = mesh.size - 1
         h = np.diff(mesh)
@@ -163,7 +163,7 @@ class Radau(Transcription):
         W = hk * np.tile(wq, N)
         fx = 1 + np.arange(N * d)
         fu = np.arange(N * d)
-        return _Layout(
+        return MeshLayout(
             tau_x=tau_x, tau_u=tau_x[1:].copy(), fx=fx, fu=fu, Mx=Mx, Mf=Mf, weights=W,
             ctrl_local=s, interval_ctrl=np.arange(N * d).reshape(N, d),
             nodes=np.arange(N + 1) * d,

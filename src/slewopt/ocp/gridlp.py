@@ -15,7 +15,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from slewopt.ocp.bangbang import _arc_map, _as_system, _expm_grid, state_weights
+from slewopt.ocp.bangbang import arc_map, as_system, expm_grid, state_weights
 
 __all__ = ["GridMinTime", "lp_min_time"]
 
@@ -72,8 +72,8 @@ def _grid_columns(A: NDArray[np.float64], b: NDArray[np.float64], tf: float,
                   n_steps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``Phi(tf)`` and the columns ``G_j = expm(A (tf - t_{j+1})) int_0^h expm(A s) B ds``."""
     h = tf / n_steps
-    Phi_h, g_h = _arc_map(A, b, h, 1.0)
-    E = _expm_grid(A, np.arange(n_steps) * h)  # expm(A i h), i = 0..m-1
+    Phi_h, g_h = arc_map(A, b, h, 1.0)
+    E = expm_grid(A, np.arange(n_steps) * h)  # expm(A i h), i = 0..m-1
     G = (E @ g_h)[::-1].T  # step j is followed by m - 1 - j steps
     return E[-1] @ Phi_h, G
 
@@ -109,7 +109,7 @@ def _sigma_zeros(A: NDArray[np.float64], b: NDArray[np.float64], y: NDArray[np.f
                  tf: float, n_points: int) -> tuple[int, tuple[float, ...]]:
     """Sign of the first arc and the sign changes of ``y^T expm(A (tf - t)) b`` on ``(0, tf)``."""
     t = np.linspace(0.0, tf, n_points)
-    sig = _expm_grid(A, tf - t[::-1])[::-1] @ b @ y
+    sig = expm_grid(A, tf - t[::-1])[::-1] @ b @ y
 
     nz = np.flatnonzero(sig != 0)
     if nz.size == 0:
@@ -170,7 +170,7 @@ def lp_min_time(
     RuntimeError
         If a linear program fails or the limit is reached.
     """
-    A, b = _as_system(A, B)
+    A, b = as_system(A, B)
     x0 = np.asarray(x0, float)
     xf = np.asarray(xf, float)
     if not (math.isfinite(tf_guess) and tf_guess > 0):

@@ -43,7 +43,7 @@ def as_mesh(mesh: int | Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class _Layout:
+class MeshLayout:
     """Where the unknowns live and how the defects combine them.
 
     Defects (one block of ``nx`` rows per column) are ``X @ Mx - tf * Fm @ Mf`` with ``X`` the
@@ -67,7 +67,7 @@ class _Layout:
     hu: np.ndarray | None = None
 
 
-def _lagrange_matrix(nodes: np.ndarray, at: np.ndarray) -> np.ndarray:
+def lagrange_matrix(nodes: np.ndarray, at: np.ndarray) -> np.ndarray:
     """``L[i, j] = l_j(at_i)`` for the Lagrange basis on ``nodes``."""
     L = np.ones((at.size, nodes.size))
     for j, nj in enumerate(nodes):
@@ -77,7 +77,7 @@ def _lagrange_matrix(nodes: np.ndarray, at: np.ndarray) -> np.ndarray:
     return L
 
 
-def _ctrl_of_state_point(lay: _Layout) -> np.ndarray:
+def ctrl_of_state_point(lay: MeshLayout) -> np.ndarray:
     """Control index reported at each state point (the f-point's, else the next point's)."""
     P = lay.tau_x.size
     out = np.full(P, -1)
@@ -88,12 +88,12 @@ def _ctrl_of_state_point(lay: _Layout) -> np.ndarray:
     return out
 
 
-def _control_free(lay: _Layout) -> set[int]:
+def control_free(lay: MeshLayout) -> set[int]:
     """Output points without a control of their own (the Radau initial point)."""
     return set(range(lay.tau_x.size)) - set(lay.fx.tolist())
 
 
-def _fpoint_of_point(lay: _Layout, npts: int) -> np.ndarray:
+def fpoint_of_point(lay: MeshLayout, npts: int) -> np.ndarray:
     out = np.full(npts, -1)
     out[lay.fx] = np.arange(lay.fx.size)
     if lay.Hx is not None:
@@ -102,12 +102,12 @@ def _fpoint_of_point(lay: _Layout, npts: int) -> np.ndarray:
     return out
 
 
-def _tau_all(lay: _Layout) -> np.ndarray:
+def all_taus(lay: MeshLayout) -> np.ndarray:
     if lay.Hx is None:
         return lay.tau_x
     mid = 0.5 * (lay.tau_x[:-1] + lay.tau_x[1:])
     return np.concatenate([lay.tau_x, mid])
 
 
-def _node_points(lay: _Layout) -> np.ndarray:
+def node_points(lay: MeshLayout) -> np.ndarray:
     return lay.nodes

@@ -20,17 +20,17 @@ import numpy as np
 import scipy.sparse as sps
 
 from slewopt.ocp.mesh import (
-    _control_free,
-    _ctrl_of_state_point,
-    _fpoint_of_point,
-    _lagrange_matrix,
-    _Layout,
-    _node_points,
-    _tau_all,
+    MeshLayout,
+    all_taus,
     as_mesh,
+    control_free,
+    ctrl_of_state_point,
+    fpoint_of_point,
+    lagrange_matrix,
+    node_points,
 )
 from slewopt.ocp.problem import MinTimeOCP, OCPSolveError
-from slewopt.ocp.system import _initial_guess, _omega_max, _System, _system
+from slewopt.ocp.system import LinearSystem, initial_guess, linear_system, omega_max
 
 __all__ = ["CollocationSolution", "SolveStats", "Transcription"]
 
@@ -146,7 +146,7 @@ class CollocationSolution:
 
 
 def _guess_from_solution(
-    sol: CollocationSolution, system: _System
+    sol: CollocationSolution, system: LinearSystem
 ) -> tuple[float, Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
     if sol.states.shape[1] != system.nx:
         raise ValueError("guess: the solution is of a different problem (state size)")
@@ -198,7 +198,7 @@ class Transcription(ABC):
     name: ClassVar[str] = "transcription"
 
     @abstractmethod
-    def _layout(self, mesh: np.ndarray) -> _Layout:
+    def _layout(self, mesh: np.ndarray) -> MeshLayout:
         """Layout of the unknowns on ``mesh``."""
 
     # ---- public API -------------------------------------------------------------------------
@@ -234,13 +234,13 @@ class Transcription(ABC):
         _check_bounds(ocp)
         mesh = as_mesh(mesh)
         t_build = time.perf_counter()
-        system = _system(ocp)
+        system = linear_system(ocp)
         lay = self._layout(mesh)
         if guess is not None:
             tf0, X_of_tau, w_of_tau = _guess_from_solution(guess, system)
             tf0 = min(max(tf0, ocp.tf_min), ocp.tf_max)
         else:
-            tf0, X_of_tau, w_of_tau = _initial_guess(ocp, system, self.tf_guess)
+            tf0, X_of_tau, w_of_tau = initial_guess(ocp, system, self.tf_guess)
         nx, P, Q = system.nx, lay.tau_x.size, lay.tau_u.size
         Xg = X_of_tau(lay.tau_x)
         wg = np.clip(w_of_tau(lay.tau_u), -system.w_bound, system.w_bound)
@@ -262,7 +262,7 @@ class Transcription(ABC):
         g_parts.append(("terminal state", (X[:, last] - system.Xf) * invS, np.zeros(nx),
                         np.zeros(nx)))
         if system.G is not None:
-            free = _control_free(lay)
+            free = control_free(lay)
             keep = [i for i in range(Xall.size2()) if i not in free]
             Gm = system.G.map(len(keep))(Xall[:, keep], Wall[:, keep])
             for j, grp in enumerate(system.path_groups):
@@ -333,7 +333,7 @@ class Transcription(ABC):
             interval from the collocated ``X_k`` with the transcription's control interpolant
             and ``s_i`` the magnitude of state ``i`` over the maneuver.
         """
-        system = _system(ocp)
+        system = linear_system(ocp)
         lay = self._layout(solution.mesh)
         if not self.matches(solution):
             raise ValueError(f"interval_errors: the solution is not a {self.name} solution of "
@@ -346,12 +346,12 @@ class Transcription(ABC):
         """Whether ``solution`` has this transcription's points on its mesh."""
         if solution.transcription != self.name:
             return False
-        tau = np.sort(_tau_all(self._layout(solution.mesh)))
+        tau = np.sort(all_taus(self._layout(solution.mesh)))
         return tau.size == solution.t.size and bool(np.allclose(tau, solution.tau, atol=1e-12))
 
     # ---- assembly ---------------------------------------------------------------------------
 
-    def _assemble(self, ocp: MinTimeOCP, system: _System, lay: _Layout, mesh: np.ndarray,
+    def _assemble(self, ocp: MinTimeOCP, system: LinearSystem, lay: MeshLayout, mesh: np.ndarray,
                   vx: np.ndarray, lam: np.ndarray, S: np.ndarray, Sw: float, Ts: float,
                   stats: SolveStats, success: bool) -> CollocationSolution:
         nx, P, Q = system.nx, lay.tau_x.size, lay.tau_u.size
@@ -382,12 +382,12 @@ class Transcription(ABC):
         # Lagrangian in X_p, lambda_p = -nu_p = (nu Mx^T)_p, nu_p the multiplier of X_p = given
         lam_x = np.asarray(lay.Mx @ nu.T).T
         costate = np.zeros((nx, npts))
-        fpoint = _fpoint_of_point(lay, npts)
+        fpoint = fpoint_of_point(lay, npts)
         for p in range(npts):
             costate[:, p] = lam_f[:, fpoint[p]] if fpoint[p] >= 0 else lam_x[:, p]
         Bs = np.array(jac.map(npts)(Xall, Wall[None, :])[1], dtype=float)  # (nx, npts)
         switching = np.sum(costate * Bs, axis=0)
-        tau_all = _tau_all(lay)
+        tau_all = all_taus(lay)
         order = np.argsort(tau_all, kind="stable")
         t = tau_all[order] * tf
         states = Xall[:, order].T
@@ -415,7 +415,7 @@ def _sp(M: np.ndarray | sps.spmatrix) -> ca.DM:
     return ca.DM(sp, C.data)
 
 
-def _state_scales(Xg: np.ndarray, system: _System) -> np.ndarray:
+def _state_scales(Xg: np.ndarray, system: LinearSystem) -> np.ndarray:
     mag = np.max(np.abs(np.column_stack([Xg, system.X0, system.Xf])), axis=1)
     if system.rate:
         mag[-1] = system.ubX[-1]
@@ -423,13 +423,14 @@ def _state_scales(Xg: np.ndarray, system: _System) -> np.ndarray:
     return np.maximum(mag, floor)
 
 
-def _derivatives(system: _System, lay: _Layout, X: Any, W: Any, tf: Any) -> tuple[Any, Any, Any]:
+def _derivatives(system: LinearSystem, lay: MeshLayout, X: Any, W: Any,
+                 tf: Any) -> tuple[Any, Any, Any]:
     """Derivatives at the f-points, and all output points' states and controls (variable
     order: state points, then computed midpoints)."""
     Xf_ = X[:, list(lay.fx)]
     Wf_ = W[:, list(lay.fu)]
     Fm = system.F.map(len(lay.fx))(Xf_, Wf_)
-    Wp = W[:, list(_ctrl_of_state_point(lay))]
+    Wp = W[:, list(ctrl_of_state_point(lay))]
     if lay.Hx is None:
         return Fm, X, Wp
     n_nodes = lay.Hf.shape[0]
@@ -475,17 +476,17 @@ def _failure(status: str, violations: Mapping[str, float], tf: float, ocp: MinTi
 # Error estimate
 
 
-def _interval_errors(system: _System, lay: _Layout, sol: CollocationSolution) -> np.ndarray:
+def _interval_errors(system: LinearSystem, lay: MeshLayout, sol: CollocationSolution) -> np.ndarray:
     mesh = sol.mesh
     N = mesh.size - 1
-    tau_all = _tau_all(lay)
+    tau_all = all_taus(lay)
     order = np.argsort(tau_all, kind="stable")
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
     # control values at each control point, via the output point carrying it
     Wpts = np.array(sol.control)
     ctrl_point = np.full(lay.tau_u.size, -1)
-    cs = _ctrl_of_state_point(lay)
+    cs = ctrl_of_state_point(lay)
     for p in lay.fx:
         ctrl_point[cs[p]] = rank[p]
     if lay.hu is not None:
@@ -494,15 +495,15 @@ def _interval_errors(system: _System, lay: _Layout, sol: CollocationSolution) ->
             ctrl_point[q] = rank[P + i]
     Wq = Wpts[ctrl_point]
     coef = Wq[lay.interval_ctrl]  # (N, nc)
-    nodes_out = rank[_node_points(lay)]
+    nodes_out = rank[node_points(lay)]
     Xn = sol.states[nodes_out]  # (N+1, nx)
     h = np.diff(mesh) * sol.tf
-    om = _omega_max(system)
+    om = omega_max(system)
     n_sub = int(min(max(8, math.ceil(om * float(np.max(h)) / 0.05)), 2000))
     nc = lay.ctrl_local.size
     X, c, hh = ca.SX.sym("X", system.nx), ca.SX.sym("c", nc), ca.SX.sym("h")
     stage = np.linspace(0.0, 1.0, 2 * n_sub + 1)
-    L = _lagrange_matrix(lay.ctrl_local, stage)  # (2 n_sub + 1, nc)
+    L = lagrange_matrix(lay.ctrl_local, stage)  # (2 n_sub + 1, nc)
     bnd = system.w_bound
     wst = [ca.fmin(ca.fmax(ca.mtimes(ca.DM(L[i][None, :]), c), -bnd), bnd)
            for i in range(stage.size)]

@@ -39,12 +39,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from slewopt.ocp.bangbang import (
     BangBang,
-    _arc_maps,
-    _as_system,
-    _final_state,
-    _jacobian,
+    arc_maps,
+    as_system,
+    final_state,
     propagate,
     state_weights,
+    switch_jacobian,
     terminal_error,
     terminal_jacobian,
 )
@@ -191,7 +191,7 @@ def refine_switch_times(
     ValueError
         For inadmissible arguments.
     """
-    A, b = _as_system(A, B)
+    A, b = as_system(A, B)
     x0 = np.asarray(x0, float)
     xf = np.asarray(xf, float)
     template = BangBang(u_max, first_sign, tuple(t_guess), tf_guess)  # validates the guess
@@ -202,12 +202,12 @@ def refine_switch_times(
 
     def evaluate(z: NDArray[np.float64]):
         bang = template.with_times(z[:-1], z[-1])
-        maps = _arc_maps(A, b, bang)
-        x_tf = _final_state(x0, maps)
+        maps = arc_maps(A, b, bang)
+        x_tf = final_state(x0, maps)
         return w * (x_tf - xf), (bang, maps, x_tf)
 
     def jacobian(state) -> NDArray[np.float64]:
-        return w[:, None] * _jacobian(A, b, *state) * scale
+        return w[:, None] * switch_jacobian(A, b, *state) * scale
 
     r, state = evaluate(z)
     rn = float(np.linalg.norm(r))

@@ -20,7 +20,7 @@ __all__: list[str] = []
 
 
 @dataclass(frozen=True, eq=False)
-class _System:
+class LinearSystem:
     F: ca.Function  # (X, w) -> X'
     nx: int
     n_plant: int
@@ -39,7 +39,7 @@ class _System:
     u_index: int | None  # row of u in X (rate-limited)
 
 
-def _system(ocp: MinTimeOCP) -> _System:
+def linear_system(ocp: MinTimeOCP) -> LinearSystem:
     plants = (ocp.plant, *(Dynamics.from_model(m) for m in ocp.robust_models))
     n = ocp.n_states
     nplants = len(plants)
@@ -79,7 +79,7 @@ def _system(ocp: MinTimeOCP) -> _System:
     blocks += [(f"robust model {i}", slice(i * n, (i + 1) * n)) for i in range(1, nplants)]
     if rate:
         blocks.append(("u", slice(nx - 1, nx)))
-    return _System(F, nx, n, X0, Xf, lbX, ubX, ocp.rate_limit if rate else ocp.u_max, G,
+    return LinearSystem(F, nx, n, X0, Xf, lbX, ubX, ocp.rate_limit if rate else ocp.u_max, G,
                    tuple(groups), A, B, rate, tuple(blocks), plants, nx - 1 if rate else None)
 
 
@@ -144,7 +144,7 @@ def _ramped_time(dc: float, amax: float, jmax: float) -> float:
     return brentq(reach, lo, hi, xtol=1e-10 * hi)
 
 
-def _omega_max(system: _System) -> float:
+def omega_max(system: LinearSystem) -> float:
     if system.A is not None:
         A = system.A
     else:
@@ -154,7 +154,7 @@ def _omega_max(system: _System) -> float:
     return float(np.max(np.abs(ev))) if ev.size else 0.0
 
 
-def _simulate(system: _System, w_of_t: Callable[[np.ndarray], np.ndarray], T: float,
+def _simulate(system: LinearSystem, w_of_t: Callable[[np.ndarray], np.ndarray], T: float,
               n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     """RK4 with the control held at each step's midpoint value: times and states (n+1, nx)."""
     X, w, h = ca.SX.sym("X", system.nx), ca.SX.sym("w"), ca.SX.sym("h")
@@ -170,8 +170,8 @@ def _simulate(system: _System, w_of_t: Callable[[np.ndarray], np.ndarray], T: fl
     return t, np.column_stack([system.X0, Xs]).T
 
 
-def _initial_guess(
-    ocp: MinTimeOCP, system: _System, tf_guess: float | None
+def initial_guess(
+    ocp: MinTimeOCP, system: LinearSystem, tf_guess: float | None
 ) -> tuple[float, Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
     """``(tf, X(tau) -> (nx, len), w(tau) -> (len,))`` from the rigid bang-bang maneuver: the
     plant simulated under it, plus a smooth correction so that the terminal state is met."""
@@ -190,7 +190,7 @@ def _initial_guess(
         def w_of_t(t: np.ndarray) -> np.ndarray:
             return profile(t, T)
 
-    n_steps = int(max(400, math.ceil(_omega_max(system) * T / 0.05)))
+    n_steps = int(max(400, math.ceil(omega_max(system) * T / 0.05)))
     n_steps = min(n_steps, 20000)
     ts, Xs = _simulate(system, w_of_t, T, n_steps)
     miss = system.Xf - Xs[-1]

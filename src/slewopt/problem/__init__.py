@@ -12,7 +12,7 @@ from slewopt.problem.spec import (
     Maneuver,
     Problem,
 )
-from slewopt.problem.units import parse_quantity
+from slewopt.problem.units import parse_quantity, to_display
 
 __all__ = [
     "BeamSpec",
@@ -27,4 +27,5 @@ __all__ = [
     "load_problem",
     "parse_problem",
     "parse_quantity",
+    "to_display",
 ]

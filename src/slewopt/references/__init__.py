@@ -1,6 +1,20 @@
 """Rigid-body reference maneuvers (open-loop torque and rigid states) for rest-to-rest slews."""
 
+from slewopt.references.catalog import InertiaSweep, design_inertia_sweep, standard_profiles
+from slewopt.references.compare import (
+    Comparison,
+    ProfileMetrics,
+    RobustnessCurve,
+    compare_profiles,
+    frequency_robustness,
+)
 from slewopt.references.profile import FloatOrArray, Profile, Segment
+from slewopt.references.response import (
+    OpenLoopResponse,
+    final_states,
+    final_states_on_plants,
+    open_loop_response,
+)
 from slewopt.references.shapers import (
     SHAPER_KINDS,
     ShapedProfile,
@@ -40,22 +54,34 @@ __all__ = [
     "VERSINE_ALPHA_MAX",
     "VERSINE_QUADRATIC_COEFF",
     "BangBangProfile",
+    "Comparison",
     "FloatOrArray",
+    "InertiaSweep",
+    "OpenLoopResponse",
     "Profile",
+    "ProfileMetrics",
+    "RobustnessCurve",
     "Segment",
     "ShapedProfile",
     "Shaper",
     "TorqueShapedProfile",
     "VersineProfile",
+    "compare_profiles",
+    "design_inertia_sweep",
     "ei",
+    "final_states",
+    "final_states_on_plants",
+    "frequency_robustness",
     "maneuver_time",
     "multi_mode",
+    "open_loop_response",
     "shape_factor",
     "shaped_bang_bang",
     "smooth_sign",
     "smooth_sign_double_integral",
     "smooth_sign_integral",
     "solve_eq15",
+    "standard_profiles",
     "versine_maneuver_time",
     "versine_shape_factor",
     "versine_sign",

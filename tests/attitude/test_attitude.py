@@ -7,7 +7,7 @@ import pytest
 import scipy.integrate
 from scipy.spatial.transform import Rotation
 
-from slewopt.loop.attitude import (
+from slewopt.attitude import (
     QuaternionLaw,
     RigidBody,
     RodriguesLaw,

@@ -1,10 +1,10 @@
-"""Closed-loop simulation of the rigid-body attitude laws of :mod:`slewopt.loop.attitude`.
+"""Closed-loop simulation of the rigid-body attitude laws of :mod:`slewopt.attitude.laws`.
 
 :func:`simulate_attitude` integrates Euler's equations (Eq 1) with the Rodrigues kinematics
-(Eq 2) or the quaternion kinematics under a :class:`~slewopt.loop.attitude.RodriguesLaw` or a
-:class:`~slewopt.loop.attitude.QuaternionLaw`; a shortest-path quaternion law is integrated as a
+(Eq 2) or the quaternion kinematics under a :class:`~slewopt.attitude.laws.RodriguesLaw` or a
+:class:`~slewopt.attitude.laws.QuaternionLaw`; a shortest-path quaternion law is integrated as a
 switched system, restarting the integrator at every sign switch. Both names are re-exported by
-:mod:`slewopt.loop.attitude`.
+:mod:`slewopt.attitude.laws`.
 """
 
 from __future__ import annotations
@@ -16,22 +16,22 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import ArrayLike
 
-from slewopt.loop.attitude import (
+from slewopt.attitude.kinematics import (
+    as_attitude,
+    principal_angle,
+    quaternion_to_rodrigues,
+    rodrigues_to_quaternion,
+)
+from slewopt.attitude.laws import (
     FloatArray,
     Law,
     QuaternionLaw,
     RigidBody,
     RodriguesLaw,
-    _positive_scalar,
     closed_loop_lyapunov_rate,
     lyapunov,
     lyapunov_rate,
-)
-from slewopt.loop.kinematics import (
-    _attitude,
-    principal_angle,
-    quaternion_to_rodrigues,
-    rodrigues_to_quaternion,
+    positive_scalar,
 )
 
 __all__ = ["AttitudeSimulation", "simulate_attitude"]
@@ -108,7 +108,7 @@ class AttitudeSimulation:
 
 
 def _initial_attitude(law: Law, attitude0: ArrayLike) -> FloatArray:
-    att = _attitude("attitude0", attitude0)
+    att = as_attitude("attitude0", attitude0)
     if att.ndim != 1 or not np.all(np.isfinite(att)):
         raise ValueError(f"attitude0 = {attitude0!r}: must be one finite 3- or 4-vector")
     if att.size == 4:
@@ -182,9 +182,9 @@ def simulate_attitude(
         raise ValueError(f"body = {body!r}: must be a RigidBody")
     if not isinstance(law, RodriguesLaw | QuaternionLaw):
         raise ValueError(f"law = {law!r}: must be a RodriguesLaw or a QuaternionLaw")
-    t_end = _positive_scalar("simulate_attitude", "t_end", t_end)
+    t_end = positive_scalar("simulate_attitude", "t_end", t_end)
     for name, val in (("rtol", rtol), ("atol", atol)):
-        _positive_scalar("simulate_attitude", name, val)
+        positive_scalar("simulate_attitude", name, val)
     if not (isinstance(max_step, int | float) and max_step > 0):
         raise ValueError(f"simulate_attitude.max_step = {max_step!r}: must be > 0")
     att0 = _initial_attitude(law, attitude0)

@@ -3,7 +3,7 @@
 The parameter rates of the attitude (Eq 2 of Junkins, Rahman & Bang 1991 for the Rodrigues
 parameters, and the Euler-parameter kinematics), the conversions between axis-angle, Rodrigues
 and quaternion forms, the principal angle and the rotation matrix, used by the attitude laws of
-:mod:`slewopt.loop.attitude` (which re-exports every name here).
+:mod:`slewopt.attitude.laws` (and :mod:`slewopt.attitude`, which re-exports every name here).
 
 Conventions
 -----------
@@ -30,7 +30,7 @@ and, differentiating ``q = beta_vec / beta0``,
 
 which is the paper's Eq 2 component for component (``(q x w)_1 = q2 w3 - q3 w2``). The opposite
 ("JPL", passive-quaternion) convention flips the sign of the cross terms; Eq 3 (see
-:mod:`slewopt.loop.attitude`) cannot tell the two apart because ``q . (q x w) = 0``, so the sign
+:mod:`slewopt.attitude.laws`) cannot tell the two apart because ``q . (q x w) = 0``, so the sign
 is pinned by the tests against :class:`scipy.spatial.transform.Rotation`
 (``R(t) = R(0) exp([w t x])`` for a constant body rate).
 """
@@ -41,6 +41,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "as_attitude",
+    "as_vectors",
     "axis_angle_to_quaternion",
     "axis_angle_to_rodrigues",
     "principal_angle",
@@ -61,7 +63,9 @@ FloatArray = NDArray[np.float64]
 # --------------------------------------------------------------------------------------------
 
 
-def _vectors(name: str, value: ArrayLike, size: int) -> FloatArray:
+def as_vectors(name: str, value: ArrayLike, size: int) -> FloatArray:
+    """``value`` as a float array whose last axis has ``size`` entries (else a one-line error
+    naming ``name``)."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] != size:
         raise ValueError(f"{name} = {value!r}: must have last dimension {size}, got shape "
@@ -88,8 +92,8 @@ def rodrigues_rates(q: ArrayLike, w: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 3)
     """
-    q = _vectors("q", q, 3)
-    w = _vectors("w", w, 3)
+    q = as_vectors("q", q, 3)
+    w = as_vectors("w", w, 3)
     return 0.5 * (w + np.cross(q, w) + q * np.sum(q * w, axis=-1, keepdims=True))
 
 
@@ -108,8 +112,8 @@ def quaternion_rates(beta: ArrayLike, w: ArrayLike) -> FloatArray:
     ndarray, shape (..., 4)
         ``(-0.5 beta_vec . w, 0.5 (beta0 w + beta_vec x w))``.
     """
-    beta = _vectors("beta", beta, 4)
-    w = _vectors("w", w, 3)
+    beta = as_vectors("beta", beta, 4)
+    w = as_vectors("w", w, 3)
     b0 = beta[..., :1]
     bv = beta[..., 1:]
     d0 = -0.5 * np.sum(bv * w, axis=-1, keepdims=True)
@@ -137,7 +141,7 @@ def axis_angle_to_quaternion(axis: ArrayLike, angle: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 4)
     """
-    axis = _vectors("axis", axis, 3)
+    axis = as_vectors("axis", axis, 3)
     n = np.linalg.norm(axis, axis=-1, keepdims=True)
     if np.any(n == 0.0) or not np.all(np.isfinite(n)):
         raise ValueError(f"axis = {axis!r}: must be finite and nonzero")
@@ -167,7 +171,7 @@ def quaternion_to_axis_angle(beta: ArrayLike) -> tuple[FloatArray, FloatArray]:
     angle : ndarray, shape (...)
         ``phi = 2 atan2(|beta_vec|, beta0)`` in ``[0, 2 pi]`` (``> pi`` where ``beta0 < 0``).
     """
-    beta = _vectors("beta", beta, 4)
+    beta = as_vectors("beta", beta, 4)
     bv = beta[..., 1:]
     s = np.linalg.norm(bv, axis=-1)
     angle = 2.0 * np.arctan2(s, beta[..., 0])
@@ -183,7 +187,7 @@ def rodrigues_to_axis_angle(q: ArrayLike) -> tuple[FloatArray, FloatArray]:
 
 def rodrigues_to_quaternion(q: ArrayLike) -> FloatArray:
     """Unit Euler parameters ``(1, q) / sqrt(1 + q.q)`` (the one with ``beta0 > 0``)."""
-    q = _vectors("q", q, 3)
+    q = as_vectors("q", q, 3)
     c = 1.0 / np.sqrt(1.0 + np.sum(q * q, axis=-1, keepdims=True))
     return np.concatenate([c, c * q], axis=-1)
 
@@ -196,7 +200,7 @@ def quaternion_to_rodrigues(beta: ArrayLike) -> FloatArray:
     ValueError
         Where ``beta0 == 0`` (a 180-degree rotation, the Rodrigues singularity).
     """
-    beta = _vectors("beta", beta, 4)
+    beta = as_vectors("beta", beta, 4)
     if np.any(beta[..., 0] == 0.0):
         raise ValueError("beta0 = 0 (a 180 deg rotation): the Rodrigues parameters are singular")
     return beta[..., 1:] / beta[..., :1]
@@ -208,7 +212,8 @@ def _as_quaternion(attitude: FloatArray) -> FloatArray:
     return rodrigues_to_quaternion(attitude)
 
 
-def _attitude(name: str, value: ArrayLike) -> FloatArray:
+def as_attitude(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as an attitude array: Rodrigues parameters (last axis 3) or a quaternion (4)."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] not in (3, 4):
         raise ValueError(f"{name} = {value!r}: must have last dimension 3 (Rodrigues) or 4 "
@@ -222,7 +227,7 @@ def principal_angle(attitude: ArrayLike) -> FloatArray:
     Returns ``2 atan|q|`` in ``[0, pi)`` or ``2 atan2(|beta_vec|, beta0)`` in ``[0, 2 pi]``; the
     physical attitude error of a quaternion is ``min(phi, 2 pi - phi)``.
     """
-    att = _attitude("attitude", attitude)
+    att = as_attitude("attitude", attitude)
     if att.shape[-1] == 3:
         return 2.0 * np.arctan(np.linalg.norm(att, axis=-1))
     return quaternion_to_axis_angle(att)[1]
@@ -236,7 +241,7 @@ def rotation_matrix(attitude: ArrayLike) -> FloatArray:
     attitude : array_like, shape (..., 3) or (..., 4)
         Rodrigues parameters or Euler parameters (normalized here).
     """
-    att = _attitude("attitude", attitude)
+    att = as_attitude("attitude", attitude)
     beta = _as_quaternion(att)
     beta = beta / np.linalg.norm(beta, axis=-1, keepdims=True)
     b0 = beta[..., 0][..., None, None]

@@ -20,7 +20,7 @@ kinematics are ``beta' = 0.5 beta (x) (0, w)`` and (the paper's Eq 2) its conseq
 
 These conventions, their derivation, the parameter rates and the conversions (axis-angle,
 Rodrigues, quaternion, :func:`principal_angle`, :func:`rotation_matrix`) live in
-:mod:`slewopt.loop.kinematics`; this module re-exports them.
+:mod:`slewopt.attitude.kinematics`; this module re-exports them.
 
 Rodrigues law (Eqs 3-4)
 -----------------------
@@ -67,13 +67,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slewopt.loop.kinematics import (
-    _vectors,
+from slewopt.attitude.kinematics import (
+    as_vectors,
     axis_angle_to_quaternion,
     axis_angle_to_rodrigues,
     principal_angle,
@@ -86,11 +85,7 @@ from slewopt.loop.kinematics import (
     rotation_matrix,
 )
 
-if TYPE_CHECKING:
-    from slewopt.loop.attitude_sim import AttitudeSimulation, simulate_attitude
-
 __all__ = [
-    "AttitudeSimulation",
     "QuaternionLaw",
     "RigidBody",
     "RodriguesLaw",
@@ -100,6 +95,7 @@ __all__ = [
     "closed_loop_lyapunov_rate",
     "lyapunov",
     "lyapunov_rate",
+    "positive_scalar",
     "principal_angle",
     "quaternion_rates",
     "quaternion_to_axis_angle",
@@ -108,7 +104,6 @@ __all__ = [
     "rodrigues_to_axis_angle",
     "rodrigues_to_quaternion",
     "rotation_matrix",
-    "simulate_attitude",
 ]
 
 Vec3 = tuple[float, float, float]
@@ -121,7 +116,8 @@ FloatArray = NDArray[np.float64]
 # --------------------------------------------------------------------------------------------
 
 
-def _positive_scalar(owner: str, name: str, value: object) -> float:
+def positive_scalar(owner: str, name: str, value: object) -> float:
+    """``value`` as a float, or a one-line error naming ``owner.name`` unless finite and > 0."""
     allowed = "must be a finite real number > 0"
     if isinstance(value, bool | np.bool_):
         raise ValueError(f"{owner}.{name} = {value!r}: {allowed}")
@@ -181,12 +177,12 @@ class RigidBody:
 
     def kinetic_energy(self, w: ArrayLike) -> FloatArray:
         """Rotational kinetic energy ``0.5 w^T I w``, shape ``w.shape[:-1]``."""
-        w = _vectors("w", w, 3)
+        w = as_vectors("w", w, 3)
         return 0.5 * np.sum(self.moments * w * w, axis=-1)
 
     def angular_momentum(self, w: ArrayLike) -> FloatArray:
         """Angular momentum ``I w`` in body components, shape ``w.shape``."""
-        return self.moments * _vectors("w", w, 3)
+        return self.moments * as_vectors("w", w, 3)
 
 
 @dataclass(frozen=True)
@@ -210,12 +206,12 @@ class RodriguesLaw:
     k: Vec3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "A", _positive_scalar("RodriguesLaw", "A", self.A))
+        object.__setattr__(self, "A", positive_scalar("RodriguesLaw", "A", self.A))
         object.__setattr__(self, "k", _positive_vec3("RodriguesLaw", "k", self.k))
 
     def restoring(self, q: ArrayLike) -> FloatArray:
         """The attitude term ``g = A q (1 + q.q)`` of Eqs 3-4 (``dU/dt = w . (u + g)``)."""
-        q = _vectors("q", q, 3)
+        q = as_vectors("q", q, 3)
         return self.A * q * (1.0 + np.sum(q * q, axis=-1, keepdims=True))
 
     def torque(self, q: ArrayLike, w: ArrayLike) -> FloatArray:
@@ -232,7 +228,7 @@ class RodriguesLaw:
         -------
         ndarray, shape (..., 3)
         """
-        return -np.array(self.k) * _vectors("w", w, 3) - self.restoring(q)
+        return -np.array(self.k) * as_vectors("w", w, 3) - self.restoring(q)
 
 
 @dataclass(frozen=True)
@@ -266,7 +262,7 @@ class QuaternionLaw:
     hysteresis: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "A", _positive_scalar("QuaternionLaw", "A", self.A))
+        object.__setattr__(self, "A", positive_scalar("QuaternionLaw", "A", self.A))
         object.__setattr__(self, "k", _positive_vec3("QuaternionLaw", "k", self.k))
         if not isinstance(self.shortest, bool | np.bool_):
             raise ValueError(f"QuaternionLaw.shortest = {self.shortest!r}: must be True or False")
@@ -282,7 +278,7 @@ class QuaternionLaw:
 
     def sign(self, beta: ArrayLike) -> FloatArray:
         """Memoryless switching sign: ``sign(beta0)`` (``+1`` at 0) if ``shortest``, else ``1``."""
-        beta = _vectors("beta", beta, 4)
+        beta = as_vectors("beta", beta, 4)
         if not self.shortest:
             return np.ones(beta.shape[:-1])
         return np.where(beta[..., 0] < 0.0, -1.0, 1.0)
@@ -299,7 +295,7 @@ class QuaternionLaw:
 
     def restoring(self, beta: ArrayLike, sign: ArrayLike | None = None) -> FloatArray:
         """The attitude term ``g = A s beta_vec`` (``dU/dt = w . (u + g)``), shape (..., 3)."""
-        beta = _vectors("beta", beta, 4)
+        beta = as_vectors("beta", beta, 4)
         return self.A * self._s(beta, sign)[..., None] * beta[..., 1:]
 
     def torque(self, beta: ArrayLike, w: ArrayLike, sign: ArrayLike | None = None) -> FloatArray:
@@ -318,7 +314,7 @@ class QuaternionLaw:
         -------
         ndarray, shape (..., 3)
         """
-        return -np.array(self.k) * _vectors("w", w, 3) - self.restoring(beta, sign)
+        return -np.array(self.k) * as_vectors("w", w, 3) - self.restoring(beta, sign)
 
 
 Law = RodriguesLaw | QuaternionLaw
@@ -345,7 +341,7 @@ def angular_acceleration(body: RigidBody, w: ArrayLike, u: ArrayLike = 0.0) -> F
     ndarray, shape (..., 3)
         ``(((I2 - I3) w2 w3 + u1) / I1, ...)``.
     """
-    w = _vectors("w", w, 3)
+    w = as_vectors("w", w, 3)
     I = body.moments
     return (np.cross(I * w, w) + np.asarray(u, dtype=float)) / I
 
@@ -421,31 +417,11 @@ def lyapunov_rate(
     att = np.asarray(attitude, dtype=float)
     _check_law_attitude(law, att)
     g = law.restoring(att) if isinstance(law, RodriguesLaw) else law.restoring(att, sign)
-    w = _vectors("w", w, 3)
+    w = as_vectors("w", w, 3)
     return np.sum(w * (np.asarray(u, dtype=float) + g), axis=-1)
 
 
 def closed_loop_lyapunov_rate(law: Law, w: ArrayLike) -> FloatArray:
     """The closed-loop ``dU/dt = -(k1 w1^2 + k2 w2^2 + k3 w3^2)`` (Eq 4), shape (...)."""
-    w = _vectors("w", w, 3)
+    w = as_vectors("w", w, 3)
     return -np.sum(np.array(law.k) * w * w, axis=-1)
-
-
-# --------------------------------------------------------------------------------------------
-# simulation: lives in slewopt.loop.attitude_sim (which imports this module), re-exported here
-# lazily so the import graph stays acyclic
-# --------------------------------------------------------------------------------------------
-
-_SIMULATION = ("AttitudeSimulation", "simulate_attitude")
-
-
-def __getattr__(name: str) -> object:
-    if name in _SIMULATION:
-        from slewopt.loop import attitude_sim
-
-        return getattr(attitude_sim, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_SIMULATION))
