@@ -24,16 +24,9 @@ def test_every_result_follows_the_protocol(kind, results, tmp_path, capsys):
     assert res.units == d["units"]
     text = res.summary()
     assert text.startswith(d["problem"])
-    if argv is not None and kind != "comparison":  # the command prints the same text
-        assert main([str(a) for a in argv]) == 0
-        printed = capsys.readouterr().out.rstrip("\n")
-        if kind in ("tuning", "min_time"):  # wall times differ between runs
-            strip = [ln for ln in printed.splitlines() if "solved in" not in ln]
-            printed = "\n".join(ln.split(" (")[0] if i == 0 else ln
-                                for i, ln in enumerate(strip))
-            text = "\n".join(ln.split(" (")[0] if i == 0 else ln for i, ln in enumerate(
-                [ln for ln in text.splitlines() if "solved in" not in ln]))
-        assert printed == text
+    if kind in ("simulation", "surfaces"):  # the command prints the same text (the others:
+        assert main([str(a) for a in argv]) == 0  # test_front_door, without wall times)
+        assert capsys.readouterr().out.rstrip("\n") == text
     # save + load: same numbers, same text, same arrays; files written whole
     paths = res.save(tmp_path / "run")
     assert all(p.exists() for p in paths)

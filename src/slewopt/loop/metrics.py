@@ -60,6 +60,14 @@ def slew_metrics(history: SimulationHistory, modal: ModalModel, start: float, ta
 
     Parameters
     ----------
+    history : SimulationHistory
+        The runs (any batch).
+    modal : ModalModel
+        The plant's modal model (its energy and output rows).
+    start, target : float
+        Hub angle at the start and the target [rad].
+    u_max : float
+        Torque limit [N m]: the time in saturation counts ``|u| >= u_max``.
     band_fraction : float
         Settling band as a fraction of the slew (2 % by default), > 0.
     """
