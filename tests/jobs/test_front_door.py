@@ -131,7 +131,7 @@ def test_compare_and_surfaces_are_the_command(capsys, results, monkeypatch):
     monkeypatch.setattr(cli_compare, "compare", spy)
     assert _cli_json(capsys, *argv, "--json") == res.to_dict()
     assert calls[0] == {"modes": 1, "elements": 20, "alpha": None, "level": None,
-                        "mintime_modes": -1}  # what results["comparison"] was computed with
+                        "mintime_modes": -1, "robustness_points": 201}  # as results[] has
     assert _cli_text(capsys, *argv) == res.summary()
     monkeypatch.undo()
     # bang-bang's rigid time 2 sqrt(x I / F) with the two masses' inertia 2 kg

@@ -29,6 +29,9 @@ def register(sub) -> None:
     p.add_argument("--mintime-modes", type=int, default=2, metavar="K",
                    help="also compare the certified minimum-time slew of the rigid + K-mode "
                    "model, flown on the full plant (default 2; -1 to skip)")
+    p.add_argument("--robustness-points", type=int, default=201, metavar="N",
+                   help="frequency factors of the robustness study over [0.5, 1.5] "
+                   "(default 201)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
     p.set_defaults(run=run)
@@ -37,7 +40,8 @@ def register(sub) -> None:
 def run(args) -> int:
     """Print the comparison table (text or JSON), optionally save the figure."""
     res = compare(load(args), modes=args.modes, elements=args.elements, alpha=args.alpha,
-                  level=args.level, mintime_modes=args.mintime_modes)
+                  level=args.level, mintime_modes=args.mintime_modes,
+                  robustness_points=args.robustness_points)
     for note in res.data["notes"]:
         print(f"slewopt compare: {note}", file=sys.stderr)
     if args.plot:

@@ -82,7 +82,8 @@ class ProfileComparison(JobResult):
 
 def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
             elements: int = DEFAULT_ELEMENTS, alpha: float | None = None,
-            level: float | None = None, mintime_modes: int = 2) -> ProfileComparison:
+            level: float | None = None, mintime_modes: int = 2,
+            robustness_points: int = 201) -> ProfileComparison:
     """Compare bang-bang, torque-shaped and input-shaped profiles open loop
     (``slewopt compare``).
 
@@ -102,6 +103,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     mintime_modes : int
         Also compare the certified minimum-time slew of the rigid + K-mode model, flown on the
         full plant (-1: leave it out).
+    robustness_points : int
+        Frequency factors of the robustness study, evenly spaced over [0.5, 1.5] (>= 3).
 
     Returns
     -------
@@ -112,6 +115,9 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     refuse_rate_limit(prob, "compare")
     if modes < 1:
         raise ValueError(f"--modes = {modes}: must be >= 1")
+    if not (isinstance(robustness_points, int) and robustness_points >= 3):
+        raise ValueError(f"--robustness-points = {robustness_points!r}: must be an integer "
+                         ">= 3 (the factors must bracket 1)")
     modal = truncate(build_model(prob, elements), modes)
     profiles = standard_profiles(prob, modal, alpha=alpha)
     notes = []
@@ -127,7 +133,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     u = prob.units
     energy_unit = u.torque  # energy = torque x angle (rad)
     lvl = None if level is None else level / to_display(1.0, energy_unit)
-    cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl)
+    cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl,
+                           factors=np.linspace(0.5, 1.5, robustness_points))
     has_moment = "root_moment" in modal.output_names
     rows = []
     for pm in cmp.metrics:
