@@ -31,7 +31,12 @@ from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.sensors import Sensors, lowpass, rate_filter
 from slewopt.loop.simulate import LoopConfig, SimulationHistory, simulate_loop
 from slewopt.model.modal import ModalModel
-from slewopt.problem.spec import HubBeamStructure, Problem
+from slewopt.problem.spec import (
+    IDEAL_OUTPUT_STEP,
+    MAX_RUN_POINTS,
+    HubBeamStructure,
+    Problem,
+)
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
 __all__ = ["IDEAL_OUTPUT_STEP", "IDEAL_RATE", "LAWS", "ClosedLoopRun", "IdealLoopConfig",
@@ -44,7 +49,6 @@ needed: the batched gain search (``slewopt tune --ideal`` flies its candidates t
 :func:`~slewopt.loop.simulate.simulate_loop` with the ideal config), the sampled-loop stability
 report, and the grid the Eq 20 reference is sampled on. The ideal *run* itself
 (:func:`run_problem` with ``ideal=True``) is the exact continuous loop and has no rate."""
-IDEAL_OUTPUT_STEP = 1e-3  # s: output grid of the ideal (continuous) run
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,12 @@ class IdealLoopConfig(LoopConfig):
         if not (math.isfinite(self.output_step) and self.output_step > 0):
             raise ValueError(f"output_step = {self.output_step!r}: must be a finite number > 0 "
                              "[s]")
+        points = self.duration / self.output_step
+        if points > MAX_RUN_POINTS:
+            raise ValueError(
+                f"duration = {self.duration:g} s: {points:.3g} output points every "
+                f"{self.output_step:g} s; at most {MAX_RUN_POINTS:g} are allowed (duration <= "
+                f"{MAX_RUN_POINTS * self.output_step:g} s)")
 
 
 def plant_problem(problem: Problem, *, ideal: bool = False) -> Problem:

@@ -50,6 +50,7 @@ from slewopt.loop.events import (
 from slewopt.loop.laws import Reference
 from slewopt.loop.plant import FrictionPlant, PlantBatch
 from slewopt.loop.sensors import Sensors, quantize
+from slewopt.problem.spec import MAX_RUN_POINTS
 
 __all__ = ["LoopConfig", "SimulationError", "SimulationHistory", "resolve_phase_changes",
            "simulate_loop"]
@@ -104,8 +105,14 @@ class LoopConfig:
             raise ValueError(f"sample_rate = {self.sample_rate!r}: must be > 0")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ValueError(f"substeps = {self.substeps!r}: must be an integer >= 1")
-        if not self.duration > 0:
-            raise ValueError(f"duration = {self.duration!r}: must be > 0")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration = {self.duration!r}: must be a finite number > 0 [s]")
+        points = self.duration * self.sample_rate
+        if points > MAX_RUN_POINTS:
+            raise ValueError(
+                f"duration = {self.duration:g} s: {points:.3g} control samples at "
+                f"{self.sample_rate:g} Hz; at most {MAX_RUN_POINTS:g} are allowed "
+                f"(duration <= {MAX_RUN_POINTS / self.sample_rate:g} s)")
         if not self.u_max > 0:
             raise ValueError(f"u_max = {self.u_max!r}: must be > 0")
         if self.disturbance_sigma < 0:

@@ -4,7 +4,8 @@ Every dimensional value is a string ``"<number> <unit>"`` with an explicit unit 
 it is converted to SI (angles in rad) on load. Anything not understood is a
 :class:`~slewopt.problem.errors.ProblemError` naming the field, the value and what is allowed:
 unknown keys or tables, missing keys, wrong types, non-finite numbers, wrong units, values out of
-range. Nothing is clipped or defaulted silently.
+range, or a value whose SI magnitude is outside ``units.SI_MAGNITUDE_RANGE`` (it would overflow
+the computations). Nothing is clipped or defaulted silently.
 
 Notes
 -----
@@ -61,14 +62,16 @@ A hub-beams problem (Junkins, Rahman & Bang 1991)::
     sample_rate = "75 Hz"             # > 0
     encoder_resolution = "0.01 deg"   # >= 0
     rate_filter_cutoff = "10 Hz"      # > 0 and < sample_rate / 2
-    gauge_sample_rate = "750 Hz"      # > 0
+    gauge_sample_rate = "750 Hz"      # an integer multiple (>= 1) of sample_rate
     gauge_filter_cutoff = "20 Hz"     # > 0 and < gauge_sample_rate / 2
     gauge_noise_shear = "0.05 ozf"    # >= 0
     gauge_noise_moment = "0.3 ozf*in" # >= 0
     friction_coulomb = "20 ozf*in"    # >= 0
     friction_viscous = "0.001 ozf*in*s/rad"  # >= 0
     disturbance_sigma = "5 ozf*in"    # >= 0
-    duration = "20 s"                 # > 0
+    duration = "20 s"                 # > 0; at most spec.MAX_RUN_POINTS points on the run's
+                                      # grid (control samples, ideal outputs every 1 ms):
+                                      # 1000 s
     damping_ratio = 0.05              # modal damping of the hardware in realistic runs,
                                       # 0 <= z < 1 (default: the structure's damping_ratio)
 
@@ -111,6 +114,8 @@ import numpy as np
 
 from slewopt.problem.errors import ProblemError
 from slewopt.problem.spec import (
+    IDEAL_OUTPUT_STEP,
+    MAX_RUN_POINTS,
     TUNING_OBJECTIVES,
     BeamSpec,
     DesignModel,
@@ -123,7 +128,13 @@ from slewopt.problem.spec import (
     Tuning,
     Uncertainty,
 )
-from slewopt.problem.units import DIMENSIONS, parse_quantity, split_quantity, to_display
+from slewopt.problem.units import (
+    DIMENSIONS,
+    check_magnitude,
+    parse_quantity,
+    split_quantity,
+    to_display,
+)
 from slewopt.problem.units import unit_factor as _unit_factor
 
 __all__ = ["load_problem", "parse_problem"]
@@ -169,6 +180,7 @@ _EXPERIMENT = {
 }
 _RULES = {">0": "must be positive", ">=0": "must be >= 0 (never clipped)", "!=0": "must be nonzero"}
 _NYQUIST = (("rate_filter_cutoff", "sample_rate"), ("gauge_filter_cutoff", "gauge_sample_rate"))
+MAX_FILE_BYTES = 1 << 20  # a problem file is a short text; /dev/zero is not one
 _ZERO_TOL = 1e-9  # relative tolerance for rigid modes, symmetry and controllability
 _Hints = Mapping[str, str] | None
 
@@ -322,6 +334,35 @@ def _array(t: _Table, key: str, n: int | None = None) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
+def _scaled(t: _Table, key: str, factor: float, dimension: str) -> np.ndarray:
+    """The matrix ``t[key]`` times its unit's SI ``factor``, every entry's magnitude checked."""
+    a = _array(t, key)
+    with np.errstate(over="ignore", under="ignore"):
+        scaled = a * factor
+    for written, value in zip(a.ravel(), scaled.ravel(), strict=True):
+        if written != 0.0:
+            check_magnitude(float(value), DIMENSIONS[dimension].si, t.name(key), t.data[key])
+    return scaled
+
+
+def _positive_definite(mass: np.ndarray, written: Any) -> None:
+    """Positive definiteness judged scale-free: on ``D^-1/2 M D^-1/2`` with ``D = diag(M)``.
+
+    ``[[1e6, 0], [0, 1e-6]]`` is positive definite (its scaled form is the identity), which an
+    eigenvalue test relative to the largest entry would deny.
+    """
+    d = np.diag(mass)
+    if np.any(d <= 0):
+        i = int(np.argmin(d))
+        raise ProblemError("lumped.mass", written, f"must be positive definite; its diagonal "
+                           f"entry ({i + 1}, {i + 1}) is {d[i]:.6g} <= 0")
+    s = 1.0 / np.sqrt(d)
+    w = np.linalg.eigvalsh(mass * s[:, None] * s[None, :])
+    if w.min() <= _ZERO_TOL * w.max():
+        raise ProblemError("lumped.mass", written, "must be positive definite (after scaling "
+                           f"by its diagonal, its smallest eigenvalue is {w.min():.3g})")
+
+
 def _symmetric(a: np.ndarray, field: str, written: Any) -> None:
     if not np.allclose(a, a.T, rtol=0.0, atol=_ZERO_TOL * float(np.max(np.abs(a)))):
         raise ProblemError(field, written, "must be symmetric")
@@ -352,14 +393,13 @@ def _lumped(top: _Table) -> LumpedStructure:
     rotation = coordinate == "rotation"
     mass_unit = t.string("mass_unit")
     stiffness_unit = t.string("stiffness_unit")
-    mass = _array(t, "mass")
-    mass = mass * _unit_factor(mass_unit, "inertia" if rotation else "mass", "lumped.mass_unit")
+    mass_dim = "inertia" if rotation else "mass"
+    mass = _scaled(t, "mass", _unit_factor(mass_unit, mass_dim, "lumped.mass_unit"), mass_dim)
     t.units["lumped.mass_unit"] = mass_unit.strip()
     n = mass.shape[0]
     _symmetric(mass, "lumped.mass", t.data["mass"])
-    if np.min(np.linalg.eigvalsh(mass)) <= _ZERO_TOL * np.max(np.abs(mass)):
-        raise ProblemError("lumped.mass", t.data["mass"], "must be positive definite")
-    stiffness = _array(t, "stiffness")
+    _positive_definite(mass, t.data["mass"])
+    stiffness = _array(t, "stiffness")  # the size first, then the units
     if stiffness.shape != mass.shape:
         raise ProblemError(
             "lumped.stiffness",
@@ -367,7 +407,8 @@ def _lumped(top: _Table) -> LumpedStructure:
             f"must be {n}x{n}, the size of lumped.mass; it is {len(stiffness)}x{len(stiffness)}",
         )
     kind = "rotational_stiffness" if rotation else "translational_stiffness"
-    stiffness = stiffness * _unit_factor(stiffness_unit, kind, "lumped.stiffness_unit")
+    stiffness = _scaled(t, "stiffness", _unit_factor(stiffness_unit, kind,
+                                                     "lumped.stiffness_unit"), kind)
     _symmetric(stiffness, "lumped.stiffness", t.data["stiffness"])
     r = _rigid_mode(mass, stiffness, t.data["stiffness"])
     b, c = _array(t, "input", n), _array(t, "output", n)
@@ -422,6 +463,27 @@ def _experiment(top: _Table, coordinate: str) -> Experiment:
                 f"must be below the Nyquist frequency {rate}/2 = {nyquist:g} {unit} "
                 f"({rate} = {t.data.get(rate, f'{values[rate]:g} Hz (default)')!r})",
             )
+    ratio = values["gauge_sample_rate"] / values["sample_rate"]
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        unit = t.units.get("experiment.sample_rate", "Hz")
+        raise ProblemError(
+            "experiment.gauge_sample_rate",
+            t.data.get("gauge_sample_rate", f"{values['gauge_sample_rate']:g} Hz (default)"),
+            "must be an integer multiple (>= 1) of experiment.sample_rate = "
+            f"{to_display(values['sample_rate'], unit):g} {unit} (the gauges are read a whole "
+            "number of times per control period)",
+        )
+    duration = values["duration"]
+    points = duration * max(values["sample_rate"], 1.0 / IDEAL_OUTPUT_STEP)
+    if points > MAX_RUN_POINTS:
+        longest = MAX_RUN_POINTS / max(values["sample_rate"], 1.0 / IDEAL_OUTPUT_STEP)
+        raise ProblemError(
+            "experiment.duration",
+            t.data.get("duration"),
+            f"a run this long has {points:.3g} points on its time grid (control samples, or "
+            f"the ideal run's outputs every {IDEAL_OUTPUT_STEP:g} s); at most "
+            f"{MAX_RUN_POINTS:g} are allowed: duration <= {longest:g} s",
+        )
     return Experiment(**values)
 
 
@@ -569,18 +631,30 @@ def load_problem(path: str | Path) -> Problem:
     Raises
     ------
     ProblemError
-        If the file is missing or unreadable, is not valid TOML, or any field is invalid.
+        If the file is missing, not a regular file, larger than ``MAX_FILE_BYTES``, not UTF-8
+        (a leading byte-order mark is accepted), not valid TOML, or any field is invalid.
     """
     path = Path(path)
     try:
+        if not path.is_file():
+            what = "no such problem file" if not path.exists() else "not a regular file"
+            raise ProblemError("", None, what, path)
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ProblemError("", None, "no such problem file", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemError("", None, f"TOML syntax error: {exc}", path) from None
-    except UnicodeDecodeError:
-        raise ProblemError("", None, "not a UTF-8 text file", path) from None
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ProblemError("", None, f"cannot read problem file: {exc.strerror}", path) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ProblemError("", None, f"larger than {MAX_FILE_BYTES // 1024} KiB; a problem file "
+                           "is a short text file", path)
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as some editors write, is dropped
+    except UnicodeDecodeError as exc:
+        raise ProblemError("", None, f"not a UTF-8 text file (byte {exc.start})", path) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemError("", None, f"TOML syntax error: {exc}", path) from None
+    except RecursionError:
+        raise ProblemError("", None, "TOML nested too deeply (arrays or tables inside each "
+                           "other); a problem file nests at most a matrix", path) from None
     return parse_problem(data, path)

@@ -212,6 +212,14 @@ class DesignModel:
     inertia: float | None = None
 
 
+#: The most points one closed-loop run may have on its time grid: the control samples of the
+#: realistic loop, the output points of the ideal continuous one. A run's histories then stay
+#: within a few hundred MB; a longer run is refused, never truncated.
+MAX_RUN_POINTS = 1_000_000
+#: Output grid spacing of the ideal (exact continuous) closed-loop run [s].
+IDEAL_OUTPUT_STEP = 1e-3
+
+
 @dataclass(frozen=True)
 class Experiment:
     """Settings of the experiment's digital loop and disturbances (closed-loop work).

@@ -27,7 +27,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DIMENSIONS",
+    "SI_MAGNITUDE_RANGE",
     "Dimension",
+    "check_magnitude",
     "get_registry",
     "parse_quantity",
     "split_quantity",
@@ -99,6 +101,39 @@ _NUMBER = re.compile(r"^\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*
 _NON_FINITE = re.compile(r"^\s*[+-]?(nan|inf|infinity)\b", re.IGNORECASE)
 
 _registry: pint.UnitRegistry | None = None
+
+#: Magnitudes slewopt computes with, in SI: a nonzero value outside ``[lo, hi]`` is refused,
+#: because products of a few such values (frequencies, energies, matrix entries) would
+#: overflow or underflow double precision.
+SI_MAGNITUDE_RANGE = (1e-30, 1e30)
+
+
+def check_magnitude(value_si: float, si_unit: str, field: str, written: Any) -> None:
+    """Refuse a non-finite SI value, or a nonzero one outside :data:`SI_MAGNITUDE_RANGE`.
+
+    Parameters
+    ----------
+    value_si : float
+        The converted value.
+    si_unit : str
+        Its SI unit, for the message.
+    field : str
+        Dotted field name, for errors.
+    written : object
+        The value as the user wrote it, for errors.
+
+    Raises
+    ------
+    ProblemError
+        If ``value_si`` is not finite (it overflowed on conversion) or is too large or small.
+    """
+    lo, hi = SI_MAGNITUDE_RANGE
+    size = abs(value_si)
+    if math.isfinite(value_si) and (size == 0.0 or lo <= size <= hi):
+        return
+    shown = "overflows to infinity" if not math.isfinite(value_si) else f"is {value_si:.3g}"
+    raise ProblemError(field, written, f"in SI it {shown} {si_unit}; allowed: 0 or a magnitude "
+                       f"from {lo:g} to {hi:g} {si_unit}")
 
 
 def get_registry() -> pint.UnitRegistry:
@@ -239,7 +274,8 @@ def parse_quantity(text: str, dimension: str, field: str) -> float:
     Raises
     ------
     ProblemError
-        Bare number, unparseable text, unknown unit, wrong dimension or non-finite number.
+        Bare number, unparseable text, unknown unit, wrong dimension, non-finite number, or an
+        SI magnitude outside :data:`SI_MAGNITUDE_RANGE` (e.g. ``"1e308 kN*m"``).
     ValueError
         If ``dimension`` is not a known kind (a programming error, not a user error).
 
@@ -249,7 +285,9 @@ def parse_quantity(text: str, dimension: str, field: str) -> float:
     0.007061551814
     """
     number, unit = split_quantity(text, field, dimension)
-    return number * _factor(unit, dimension, field, text)
+    value = number * _factor(unit, dimension, field, text)
+    check_magnitude(value, _dimension(dimension).si, field, text)
+    return value
 
 
 def unit_factor(unit: str, dimension: str, field: str) -> float:
