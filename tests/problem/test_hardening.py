@@ -134,3 +134,8 @@ def test_check_command_refuses_what_simulate_refuses(tmp_path, capsys):
     assert main(["check", str(f)]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "experiment.gauge_sample_rate" in err[0], err
+
+
+def test_messages_show_plain_numbers_not_numpy_reprs():
+    err = ProblemError("experiment.duration", np.float64(np.inf), "must be finite")
+    assert str(err) == "experiment.duration = inf: must be finite"

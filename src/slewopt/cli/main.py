@@ -3,14 +3,46 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
 from slewopt import __version__
+from slewopt._io import FIGURE_FORMATS, check_output_path
 from slewopt.cli import check, compare, mintime, modes, simulate, surfaces, tune
 from slewopt.problem.errors import ProblemError
 
 COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune)
+
+#: output flags (argparse destinations) checked before any computation: figures, and stems /
+#: folders that take any name
+_FIGURE_OUTPUTS = ("plot", "plot_mu")
+_OTHER_OUTPUTS = ("save",)
+
+
+def _negative_values(argv: list[str]) -> list[str]:
+    """``--gains -600,800,0`` as ``--gains=-600,800,0``: argparse would read a value that
+    starts with ``-`` (and is not a plain number) as an option."""
+    out: list[str] = []
+    it = iter(range(len(argv)))
+    for i in it:
+        tok = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if (tok.startswith("--") and "=" not in tok and len(nxt) > 1 and nxt[0] == "-"
+                and (nxt[1].isdigit() or nxt[1] == ".")):
+            out.append(f"{tok}={nxt}")
+            next(it, None)
+        else:
+            out.append(tok)
+    return out
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    for dest in _FIGURE_OUTPUTS + _OTHER_OUTPUTS:
+        value = getattr(args, dest, None)
+        if value is not None:
+            flag = "--" + dest.replace("_", "-")
+            check_output_path(value, flag, FIGURE_FORMATS if dest in _FIGURE_OUTPUTS else None)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,14 +62,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``slewopt``; returns the process exit code (2 for a bad problem or argument, 1 for
     a solve or simulation that failed, with the reason)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_negative_values(list(sys.argv[1:] if argv is None else argv)))
     try:
+        _check_outputs(args)
         return int(args.run(args) or 0)
+    except BrokenPipeError:  # `slewopt ... --json | head`: the reader left; not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except ProblemError as exc:
         print(f"slewopt: error: {exc}", file=sys.stderr)
         return 2
     except ValueError as exc:
         print(f"slewopt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output that could not be written after all
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"slewopt {args.command}: error: cannot write{where}: {exc.strerror or exc}",
+              file=sys.stderr)
         return 2
     except RuntimeError as exc:  # solver failures (OCPSolveError, SimulationError, ...)
         print(f"slewopt {args.command}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)

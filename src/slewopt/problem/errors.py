@@ -14,6 +14,8 @@ def _show(value: Any) -> str:
     """Short ``repr`` of a value as the user wrote it (tables elided, long values cut)."""
     if isinstance(value, dict):
         return "{...}"
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():  # numpy scalar
+        value = value.item()  # 'inf', not 'np.float64(inf)'
     text = repr(value)
     if len(text) > _MAX_SHOWN:
         text = text[: _MAX_SHOWN - 3] + "..."
