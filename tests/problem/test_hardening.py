@@ -14,6 +14,7 @@ import pytest
 from slewopt.cli.main import main
 from slewopt.loop.experiment import IdealLoopConfig
 from slewopt.loop.simulate import LoopConfig
+from slewopt.model import build_model, truncate
 from slewopt.problem import ProblemError, load_problem, parse_problem
 from slewopt.problem.spec import MAX_RUN_POINTS
 
@@ -139,3 +140,11 @@ def test_check_command_refuses_what_simulate_refuses(tmp_path, capsys):
 def test_messages_show_plain_numbers_not_numpy_reprs():
     err = ProblemError("experiment.duration", np.float64(np.inf), "must be finite")
     assert str(err) == "experiment.duration = inf: must be finite"
+
+
+def test_a_tip_mass_the_model_cannot_resolve_is_refused():
+    data = _data(TAMU)
+    data["beams"]["tip_mass"] = "1.5627e11 ozf*s^2/in"  # 1.1e12 x the beam: modes lost
+    _refused(data, "beams.tip_mass", "times the beam's own mass")
+    data["beams"]["tip_mass"] = "1.5627e7 ozf*s^2/in"  # 1e8 x: still resolved
+    assert truncate(build_model(parse_problem(data), 3), 1).omega[1] > 0

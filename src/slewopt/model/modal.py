@@ -100,7 +100,16 @@ def eigh_low_modes(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray
     Solved in flexibility form, ``L^-1 M L^-T w = (1/lam) w`` with ``K = L L^T``: the lowest
     modes, the ones that matter, then keep full relative precision on fine meshes (the direct
     ``eigh(K, M)`` loses ``eps * lam_max / lam_1`` of it, 1e-8 already at 80 elements).
+    Both matrices are first scaled by ``D = diag(M)^-1/2`` on each side (a congruence: the same
+    eigenvalues), so a mass that is large on a few coordinates (a heavy tip mass) does not turn
+    the highest modes' eigenvalues negative in rounding.
     """
+    d = np.diag(M)
+    if np.any(d <= 0):
+        raise ValueError("mass matrix is not positive definite (a diagonal entry is <= 0)")
+    D = 1.0 / np.sqrt(d)
+    K = K * D[:, None] * D[None, :]
+    M = M * D[:, None] * D[None, :]
     try:
         L = scipy.linalg.cholesky(K, lower=True, check_finite=False)
     except np.linalg.LinAlgError:
@@ -113,7 +122,7 @@ def eigh_low_modes(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray
         raise ValueError("mass matrix is not positive definite")
     V = scipy.linalg.solve_triangular(L.T, W[:, ::-1], lower=False, check_finite=False)
     V /= np.sqrt(np.einsum("ik,ij,jk->k", V, M, V))
-    return 1.0 / mu[::-1], V
+    return 1.0 / mu[::-1], V * D[:, None]
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ A hub-beams problem (Junkins, Rahman & Bang 1991)::
     # modulus = "161.6e6 ozf/in^2"    # > 0
     # area_moment = "0.000813 in^4"   # > 0
     mass_per_length = "0.003007 ozf*s^2/in^2"  # > 0
-    tip_mass = "0.15627 ozf*s^2/in"   # >= 0
+    tip_mass = "0.15627 ozf*s^2/in"   # >= 0, at most MAX_TIP_MASS_RATIO x the beam's mass
     tip_rotary_inertia = "0 ozf*in*s^2"        # optional, >= 0
 
     [check]                           # optional check of the file's own numbers
@@ -180,6 +180,7 @@ _EXPERIMENT = {
 }
 _RULES = {">0": "must be positive", ">=0": "must be >= 0 (never clipped)", "!=0": "must be nonzero"}
 _NYQUIST = (("rate_filter_cutoff", "sample_rate"), ("gauge_filter_cutoff", "gauge_sample_rate"))
+MAX_TIP_MASS_RATIO = 1e9  # tip mass / beam mass that the finite elements still resolve
 MAX_FILE_BYTES = 1 << 20  # a problem file is a short text; /dev/zero is not one
 _ZERO_TOL = 1e-9  # relative tolerance for rigid modes, symmetry and controllability
 _Hints = Mapping[str, str] | None
@@ -295,6 +296,12 @@ def _hub_beams(top: _Table) -> HubBeamStructure:
         tip_mass=t.quantity("tip_mass", "mass", ">=0"),
         tip_rotary_inertia=t.quantity("tip_rotary_inertia", "inertia", ">=0", False) or 0.0,
     )
+    ratio = beams.tip_mass / beams.mass
+    if ratio > MAX_TIP_MASS_RATIO:
+        raise ProblemError(
+            "beams.tip_mass", t.data["tip_mass"],
+            f"is {ratio:.3g} times the beam's own mass; at most {MAX_TIP_MASS_RATIO:g} (beyond, "
+            "the beam's modes are lost in rounding next to the tip mass in double precision)")
     return HubBeamStructure(hub_inertia=hub_inertia, beams=beams, damping_ratio=damping)
 
 
