@@ -11,9 +11,9 @@ from slewopt.loop.plant import FrictionPlant, PlantBatch
 from slewopt.loop.sensors import Sensors, lowpass
 from slewopt.loop.simulate import (
     LoopConfig,
-    _resolve_batch,
-    _resolve_events,
-    _resolve_one,
+    resolve_batch,
+    resolve_events,
+    resolve_one,
     simulate_loop,
 )
 from slewopt.model import build_model, truncate
@@ -102,11 +102,11 @@ def test_fast_event_location_matches_the_matrix_exponential_reference(seed):
     bs = pb.steps(10)
     cases = random_substeps(plant, 90, seed)
     a, a2, hold, c1 = pb.a, float(pb.a_norm2), pb.hold, float(pb.c1)
-    ref = [_resolve_events(plant, x, m, w, h, 50, 0.0) for x, m, w in cases]
-    one = [_resolve_one(bs, 0, x, m, w, c1, a, a2, hold, h, 50, 0.0) for x, m, w in cases]
+    ref = [resolve_events(plant, x, m, w, h, 50, 0.0) for x, m, w in cases]
+    one = [resolve_one(bs, 0, x, m, w, c1, a, a2, hold, h, 50, 0.0) for x, m, w in cases]
     N = len(cases)
     X = np.array([c[0] for c in cases])
-    xb, mb, nb = _resolve_batch(bs, np.zeros(N, dtype=np.intp), X,
+    xb, mb, nb = resolve_batch(bs, np.zeros(N, dtype=np.intp), X,
                                 np.array([c[1] for c in cases]), np.array([c[2] for c in cases]),
                                 np.full(N, c1), np.tile(a, (N, 1)), np.full(N, a2),
                                 np.tile(hold, (N, 1)), h, 50, np.zeros(N))
@@ -186,13 +186,13 @@ def test_plants_whose_series_would_not_converge_use_the_reference_locator(monkey
     import slewopt.loop.simulate as sim
 
     calls = []
-    reference = sim._resolve_events
+    reference = sim.resolve_events
 
     def counting(*args, **kwargs):
         calls.append(args[5])
         return reference(*args, **kwargs)
 
-    monkeypatch.setattr(sim, "_resolve_events", counting)
+    monkeypatch.setattr(sim, "resolve_events", counting)
     plant = flexible_plant(c1=0.05)
     ref = fixed_point_reference(0.2)
     g = np.array([3.0, 1.0, 0.0])
