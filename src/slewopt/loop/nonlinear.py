@@ -4,12 +4,15 @@ The plant is :class:`NonlinearPlant` (built by :func:`nonlinear_plant`; both liv
 :mod:`slewopt.loop.nonlinear_plant`, which describes the model, its propagation and the exact
 held-hub phase, and are re-exported here): the CasADi model of
 :func:`slewopt.model.symbolic.symbolic_model` in modal coordinates, with the large-slew terms
-(``hot=True``) or without. The loop around it mirrors
-:func:`slewopt.loop.simulate.simulate_loop` step for step: the controller at ``sample_rate``
-with a zero-order hold, the encoder quantization, the encoder-derived rate through the digital
-rate filter, root-quantity gauge samples (noise, low-pass) at the ``substeps``, saturation, a white
-disturbance torque held per period, impulses, and the noise drawn from the same seeded stream in
-the same order (so a seed gives the same noise as ``simulate_loop`` does for the same batch).
+(``hot=True``) or without. The digital side of the loop is the one
+:func:`slewopt.loop.simulate.simulate_loop` uses,
+:class:`~slewopt.loop.controller.SampledController`: the controller at ``sample_rate`` with a
+zero-order hold, the encoder quantization, the encoder-derived rate through the digital rate
+filter, root-quantity gauge samples (noise, low-pass) at the ``substeps``, saturation, a white
+disturbance torque held per period, the noise drawn from the same seeded stream in the same
+order (so a seed gives the same noise as ``simulate_loop`` does for the same batch), and the
+same :class:`~slewopt.loop.controller.ImpulseSchedule`; only the propagation between samples
+differs.
 
 Bearing events. The hub sticks when its rate crosses zero with ``|lambda| <= c1`` (``lambda``
 the bearing's holding torque, :meth:`NonlinearPlant.holding_torque`) and breaks away when
@@ -36,11 +39,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slewopt.loop.controller import ImpulseSchedule, SampledController
 from slewopt.loop.events import resolve_phase_changes
 from slewopt.loop.laws import Reference
 from slewopt.loop.nonlinear_plant import METHODS, NonlinearPlant, nonlinear_plant
-from slewopt.loop.sensors import quantize
-from slewopt.loop.simulate import LoopConfig, SimulationHistory, control_law
+from slewopt.loop.simulate import LoopConfig, SimulationHistory
 from slewopt.problem.spec import Problem
 
 __all__ = [
@@ -148,32 +151,6 @@ def resolve_events(plant: NonlinearPlant, x0: np.ndarray, mode: float, w: float,
         slide_tol=1e-9, stop_on_small_step=True, log=log, n_scan=n_scan)
 
 
-def _draw_noise(config: LoopConfig, P: int, has_rq: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The disturbance ``(K, P)`` and gauge noise ``(K, substeps, P)`` of every member.
-
-    Drawn from the seeded stream in the order ``simulate_loop`` consumes it: per period the
-    disturbance (when ``disturbance_sigma > 0``), then one gauge sample per substep (when there
-    is a root-quantity output and ``gauge_noise > 0``), each for every member of the batch. The
-    generator's normal stream does not depend on how the draws are chunked, so one draw of shape
-    ``(K, n_per_period, P)`` gives the numbers ``simulate_loop`` uses for the same seed and batch.
-    """
-    K, m = config.n_samples, config.substeps
-    sens = config.sensors
-    n_d = 1 if config.disturbance_sigma > 0 else 0
-    n_g = m if (has_rq and sens.gauge_noise > 0) else 0
-    dist = np.zeros((K, P))
-    gauge = np.zeros((K, m, P))
-    if n_d + n_g:
-        r = np.random.default_rng(config.seed).standard_normal(
-            (K, n_d + n_g, 1 if config.common_noise else P))
-        r = np.broadcast_to(r, (K, n_d + n_g, P))
-        if n_d:
-            dist = config.disturbance_sigma * r[:, 0]
-        if n_g:
-            gauge = sens.gauge_noise * r[:, n_d:]
-    return dist, gauge
-
-
 def simulate_loop_nonlinear(
     plant: NonlinearPlant,
     reference: Reference,
@@ -227,8 +204,7 @@ def simulate_loop_nonlinear(
     K, m_sub = config.n_samples, config.substeps
     h = config.dt / m_sub
     n_t = K * m_sub + 1
-    dist, gauge_noise = _draw_noise(config, P, has_rq)
-    ref_all = [np.asarray(v, float) for v in reference.at(np.arange(K) * config.dt)]
+    i_rq = names.index("root_quantity") if has_rq else -1
     theta_h = np.empty((P, n_t))
     rate_h = np.empty((P, n_t))
     torque_h = np.zeros((P, n_t))
@@ -239,9 +215,11 @@ def simulate_loop_nonlinear(
     log: list[BearingEvent] = []
     events = 0
     for p in range(P):
-        refs = [v if v.ndim == 1 else v[:, p] for v in ref_all]  # batch references
-        res = _run_member(plant, refs, gains[p], X0[p], config, dist[:, p],
-                          gauge_noise[:, :, p], p, log)
+        # the digital side of simulate_loop, on member p's column of the batch's streams
+        rq0 = np.array([plant.outputs(X0[p], 0.0)[i_rq]]) if has_rq else None
+        ctrl = SampledController(config, gains[p:p + 1], reference,
+                                 np.array([plant.theta(X0[p])]), rq0, batch=P, member=p)
+        res = _run_member(plant, ctrl, X0[p], config, p, log)
         theta_h[p], rate_h[p], torque_h[p], stuck_h[p] = res["theta"], res["rate"], res[
             "torque"], res["stuck"]
         if y_h is not None:
@@ -255,26 +233,23 @@ def simulate_loop_nonlinear(
                             stuck_h, events, peaks, h, tuple(log))
 
 
-def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
-                x0: np.ndarray, config: LoopConfig, dist: np.ndarray, gauge_noise: np.ndarray,
-                member: int, log: list[BearingEvent]) -> dict:
-    """One member of :func:`simulate_loop_nonlinear`: the loop of ``simulate_loop``."""
+def _run_member(plant: NonlinearPlant, ctrl: SampledController, x0: np.ndarray,
+                config: LoopConfig, member: int, log: list[BearingEvent]) -> dict:
+    """One member of :func:`simulate_loop_nonlinear`: ``ctrl`` computes the torque at each
+    sample, the plant is integrated in between (the linear plant's loop is
+    :func:`~slewopt.loop.simulate.simulate_loop`)."""
     c1, c2 = plant.c1, plant.c2
     friction = c1 > 0
     frictionless = c1 == 0 and c2 == 0
-    sens = config.sensors
     names = plant.output_names
     has_rq = "root_quantity" in names
     i_rq = names.index("root_quantity") if has_rq else -1
     K, m_sub = config.n_samples, config.substeps
     h = config.dt / m_sub
     n_t = K * m_sub + 1
-    # the gauge chain only matters through g3 (simulate_loop skips it when g3 = 0 too; the
-    # noise was drawn anyway, so the streams stay those of a run that filters it)
-    run_gauge = has_rq and (sens.gauge is not None or sens.gauge_noise > 0) and g[2] != 0
-    impulses = sorted(config.impulses)
+    schedule = ImpulseSchedule(config.impulses, h)
     st = {
-        "x": np.array(x0, float), "mode": 1.0, "j": 0, "events": 0, "imp": 0,
+        "x": np.array(x0, float), "mode": 1.0, "j": 0, "events": 0,
         "theta": np.empty(n_t), "rate": np.empty(n_t), "torque": np.zeros(n_t),
         "stuck": np.zeros(n_t, dtype=bool), "y": np.empty((n_t, len(names))),
         "peak": np.zeros(len(names)),
@@ -319,14 +294,6 @@ def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
         lam = plant.holding_torque(st["x"], w)
         set_mode(0.0 if abs(lam) <= c1 else -math.copysign(1.0, lam), t)
 
-    def impulse_due(t_start: float) -> bool:
-        return st["imp"] < len(impulses) and impulses[st["imp"]][0] < t_start + h - 1e-12
-
-    rate_state = (sens.rate.initial_state(quantize(np.array([plant.theta(st["x"])]),
-                                                   sens.encoder_resolution))
-                  if sens.rate is not None else None)
-    gauge_state = sens.gauge.initial_state(np.zeros(1)) if sens.gauge is not None else None
-    rq_meas = 0.0
     # t = 0
     x_0 = st["x"][None, :]
     mode_0 = np.array([st["mode"]])
@@ -334,41 +301,28 @@ def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
     st["stuck"][0] = friction and st["mode"] == 0
     st["y"][0] = plant.outputs(x_0, total_torque(x_0, mode_0, 0.0))[0]
     np.maximum(st["peak"], np.abs(st["y"][0]), out=st["peak"])
-    # the root quantity the ideal gauge reads at t = 0 (total torque 0, as simulate_loop)
-    rq_now = float(plant.outputs(st["x"], 0.0)[i_rq]) if has_rq else 0.0
     for k in range(K):
         t_k = k * config.dt
         x = st["x"]
         # --- measure and compute the control at t_k -------------------------------------
-        theta_m = quantize(np.array([plant.theta(x)]), sens.encoder_resolution)
-        if sens.rate is not None:
-            rate_m, rate_state = sens.rate.step(rate_state, theta_m)
-        else:
-            rate_m = np.array([plant.rate(x)])
-        if has_rq and sens.gauge is None and sens.gauge_noise == 0:
-            rq_meas = rq_now
-        ref = tuple(v[k:k + 1] for v in ref_all)
-        u_cmd = float(control_law(g[None, :], ref, theta_m, rate_m, np.array([rq_meas]))[0])
-        u = min(max(u_cmd, -config.u_max), config.u_max)
-        w = u + float(dist[k])
+        u_k, w_k = ctrl.command(k, np.array([plant.theta(x)]), np.array([plant.rate(x)]))
+        u, w = float(u_k[0]), float(w_k[0])
         if friction and st["mode"] == 0:
             check_stick_at_rest(w, t_k)
         # --- propagate over the control period --------------------------------------------
         i = 0
+        rq_rows = []
         while i < m_sub:
             t0 = st["j"] * h
-            while impulse_due(t0):
-                st["x"] = plant.impulse(st["x"], impulses[st["imp"]][1])
+            for magnitude in schedule.pop_due(t0):
+                st["x"] = plant.impulse(st["x"], magnitude)
                 if friction:
                     r_now = plant.rate(st["x"])
                     set_mode(1.0 if r_now > 0 else (-1.0 if r_now < 0 else 0.0), t0)
                     if st["mode"] == 0:
                         check_stick_at_rest(w, t0)
-                st["imp"] += 1
             # the substeps up to the next impulse go in one integration
-            e = i + 1
-            while e < m_sub and not impulse_due(t0 + (e - i) * h):
-                e += 1
+            e = schedule.segment_end(k * m_sub, i, m_sub)
             mode = st["mode"]
             X = _phase_states(plant, st["x"], mode, w, (e - i) * h, e - i)
             modes = np.full(e - i, mode)
@@ -387,16 +341,10 @@ def _run_member(plant: NonlinearPlant, ref_all: list[np.ndarray], g: np.ndarray,
             y = record_block(X, modes, w, u)
             st["x"], st["mode"] = X[-1], float(modes[-1])
             if has_rq:
-                rq_now = float(y[-1, i_rq])
-            if run_gauge:
-                for r_i in range(X.shape[0]):
-                    rq_s = float(y[r_i, i_rq]) + float(gauge_noise[k, i + r_i])
-                    if sens.gauge is not None:
-                        out, gauge_state = sens.gauge.step(gauge_state, np.array([rq_s]))
-                        rq_meas = float(out[0])
-                    else:
-                        rq_meas = rq_s
+                rq_rows.append(y[:, i_rq])
             i += X.shape[0]
+        if has_rq:  # the gauge chain reads the period's substeps
+            ctrl.read_gauges(np.concatenate(rq_rows)[None, :])
     return {"theta": st["theta"], "rate": st["rate"], "torque": st["torque"],
             "stuck": st["stuck"], "y": st["y"], "peak": st["peak"], "x": st["x"],
             "events": st["events"]}

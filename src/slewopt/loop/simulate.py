@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from slewopt.loop.controller import ImpulseSchedule, SampledController
 from slewopt.loop.events import (
     SimulationError,
     resolve_batch,
@@ -49,7 +50,7 @@ from slewopt.loop.events import (
 )
 from slewopt.loop.laws import Reference
 from slewopt.loop.plant import FrictionPlant, PlantBatch
-from slewopt.loop.sensors import Sensors, quantize
+from slewopt.loop.sensors import Sensors
 from slewopt.problem.spec import MAX_RUN_POINTS
 
 __all__ = ["LoopConfig", "SimulationError", "SimulationHistory", "resolve_phase_changes",
@@ -166,12 +167,6 @@ class SimulationHistory:
     h: float = 0.0
 
 
-def control_law(gains: np.ndarray, ref: tuple, theta_m, rate_m, rq_m) -> np.ndarray:
-    u_r, th_r, w_r, rq_r = ref
-    return u_r - (gains[:, 0] * (theta_m - th_r) + gains[:, 1] * (rate_m - w_r)
-                  + gains[:, 2] * (rq_m - rq_r))
-
-
 def simulate_loop(
     plant: FrictionPlant | list[FrictionPlant],
     reference: Reference,
@@ -226,14 +221,12 @@ def simulate_loop(
     n = pb.n
     names = pb.output_names
     x = np.broadcast_to(np.asarray(x0, float), (P, n)).copy()
-    rng = np.random.default_rng(config.seed)
     has_rq = "root_quantity" in names
     i_rq = names.index("root_quantity") if has_rq else None
     friction = pb.friction
     frictionless = pb.frictionless
     shared = pb.shared
     c1, c2 = pb.c1, pb.c2
-    sens = config.sensors
     K = config.n_samples
     n_t = K * m_sub + 1
     t = np.arange(n_t) * h
@@ -249,27 +242,11 @@ def simulate_loop(
         r0 = pb.rate(x)
         mode = np.where(r0 > 0, 1.0, np.where(r0 < 0, -1.0, 0.0))
     events = 0
-    impulses = sorted(config.impulses)
-    imp_i = 0
-
-    # measurement chain state
-    rate_state = (sens.rate.initial_state(quantize(pb.theta(x), sens.encoder_resolution))
-                  if sens.rate is not None else None)
-    gauge_state = (sens.gauge.initial_state(np.zeros(P)) if sens.gauge is not None else None)
-    rq_meas = np.zeros(P)
-    gauge_chain = has_rq and (sens.gauge is not None or sens.gauge_noise > 0)
-    gauge_noise = gauge_chain and sens.gauge_noise > 0
-    # with g3 = 0 for every member the gauge reading is multiplied by zero: skip the filter
-    run_gauge = gauge_chain and bool(np.any(gains[:, 2] != 0))
-    exact_rq = has_rq and sens.gauge is None and sens.gauge_noise == 0
-
-    # Random numbers of a period, in the order the loop consumes them: the disturbance, then one
-    # gauge-noise sample per substep. Drawn for many periods at once (the same stream).
-    n_d = 1 if config.disturbance_sigma > 0 else 0
-    n_rand = n_d + (m_sub if gauge_noise else 0)
-    P_rand = 1 if config.common_noise else P  # one realization broadcast to every member
-    chunk = max(1, min(K, 2**20 // max(1, n_rand * P_rand)))
-    rand = np.empty((0, n_rand, P_rand))
+    schedule = ImpulseSchedule(config.impulses, h)
+    # the digital side (encoder, filters, noise streams, law, limit), shared with the nonlinear
+    # plant's loop
+    ctrl = SampledController(config, gains, reference, pb.theta(x),
+                             pb.outputs(x, np.zeros(P))[:, i_rq] if has_rq else None)
 
     peak = np.zeros((P, len(names)))
     y_hist = np.empty((n_t, P, len(names))) if store_outputs else None
@@ -462,32 +439,11 @@ def simulate_loop(
     np.maximum(peak, np.abs(y0), out=peak)
     if y_hist is not None:
         y_hist[0] = y0
-    if exact_rq:
-        rq_meas = pb.outputs(x, np.zeros(P))[:, i_rq]
-    d = np.zeros(P)
     D_b = pb.D if shared else pb.D[:, None, :]
-    n_ref = len(reference) if hasattr(reference, "profiles") else None
-    if n_ref is not None and n_ref != P:
-        raise ValueError(f"reference batch of {n_ref} profiles for {P} members: one per member")
-    ref_all = [np.asarray(v, float) for v in reference.at(np.arange(K) * config.dt)]
     for k in range(K):
         j0 = k * m_sub
         # --- measure and compute the control at t_k (the state just recorded) ------------
-        theta_m = quantize(theta_h[:, j0], sens.encoder_resolution)
-        if sens.rate is not None:
-            rate_m, rate_state = sens.rate.step(rate_state, theta_m)
-        else:
-            rate_m = rate_h[:, j0].copy()
-        ref = tuple(v[k] for v in ref_all)
-        u_cmd = control_law(gains, ref, theta_m, rate_m, rq_meas)
-        u = np.clip(u_cmd, -config.u_max, config.u_max)
-        if n_rand:
-            if k % chunk == 0:
-                rand = rng.standard_normal((min(chunk, K - k), n_rand, P_rand))
-            rr = rand[k % chunk]
-            if n_d:
-                d = config.disturbance_sigma * rr[0]
-        w = u + d
+        u, w = ctrl.command(k, theta_h[:, j0], rate_h[:, j0])
         if friction:
             rest = np.flatnonzero(mode == 0)
             if rest.size:
@@ -495,18 +451,13 @@ def simulate_loop(
         # --- propagate over the control period in exact substeps ------------------------
         i = 0
         while i < m_sub:
-            t0 = (j0 + i) * h
-            while imp_i < len(impulses) and impulses[imp_i][0] < t0 + h - 1e-12:
-                x += impulses[imp_i][1] * pb.impulse
+            for magnitude in schedule.pop_due((j0 + i) * h):
+                x += magnitude * pb.impulse
                 if friction:
                     r_now = pb.rate(x)
                     mode[:] = np.where(r_now > 0, 1.0, np.where(r_now < 0, -1.0, 0.0))
                     check_stick_at_rest(np.flatnonzero(mode == 0), w)
-                imp_i += 1
-            e = i + 1  # the segment runs to the next substep an impulse hits
-            while e < m_sub and not (imp_i < len(impulses)
-                                     and impulses[imp_i][0] < (j0 + e) * h + h - 1e-12):
-                e += 1
+            e = schedule.segment_end(j0, i, m_sub)  # to the next substep an impulse hits
             advance(i, e, w, j0)
             i = e
         # --- record the period's substeps -------------------------------------------------
@@ -527,15 +478,8 @@ def simulate_loop(
         np.maximum(peak, np.abs(y).max(axis=1) if m_sub > 1 else np.abs(y[:, 0]), out=peak)
         if y_hist is not None:
             y_hist[blk] = y.transpose(1, 0, 2)
-        if exact_rq:
-            rq_meas = y[:, -1, i_rq].copy()
-        elif run_gauge:
-            for i in range(m_sub):
-                rq_s = y[:, i, i_rq] + (sens.gauge_noise * rr[n_d + i] if gauge_noise else 0.0)
-                if sens.gauge is not None:
-                    rq_meas, gauge_state = sens.gauge.step(gauge_state, rq_s)
-                else:
-                    rq_meas = rq_s
+        if has_rq:
+            ctrl.read_gauges(y[:, :, i_rq])
     outs = ({name: y_hist[:, :, i].T.copy() for i, name in enumerate(names)}
             if y_hist is not None else {})
     peaks = {name: peak[:, i] for i, name in enumerate(names)}
