@@ -225,6 +225,13 @@ def test_optional_tables_default():
     assert problem.description == ""
 
 
+def test_alpha_quarter_accepted():
+    """Fig 4's alpha = 1/4 (the coasts vanish, the profile stays well defined) loads."""
+    data = hub_beams()
+    data["maneuver"]["alpha"] = 0.25
+    assert parse_problem(data).maneuver.alpha == 0.25
+
+
 def test_zero_root_radius_and_hub_inertia_allowed():
     data = hub_beams()
     del data["check"]
@@ -524,8 +531,9 @@ HUB_CASES = [
      "2173.65 ozf*in*s^2", ["rel_tol = 1e-09"]),
     ("rel-tol-zero", _set("check.rel_tol", 0.0), "check.rel_tol", 0.0, ["in (0, 1)"]),
     ("rel-tol-one", _set("check.rel_tol", 1.0), "check.rel_tol", 1.0, ["in (0, 1)"]),
-    ("alpha-negative", _set("maneuver.alpha", -0.1), "maneuver.alpha", -0.1, ["in [0, 0.25)"]),
-    ("alpha-quarter", _set("maneuver.alpha", 0.25), "maneuver.alpha", 0.25, ["in [0, 0.25)"]),
+    ("alpha-negative", _set("maneuver.alpha", -0.1), "maneuver.alpha", -0.1, ["in [0, 0.25]"]),
+    ("alpha-above-quarter", _set("maneuver.alpha", 0.2501), "maneuver.alpha", 0.2501,
+     ["in [0, 0.25]"]),
     ("alpha-string", _set("maneuver.alpha", "0.2"), "maneuver.alpha", "0.2", ["finite number"]),
     ("alpha-inf", _set("maneuver.alpha", math.inf), "maneuver.alpha", math.inf,
      ["finite number"]),

@@ -28,8 +28,8 @@ from slewopt.references import (
     solve_eq15,
 )
 
-ALPHAS = [0.0, 0.05, 0.1, 0.2, 0.249]
-SMOOTH_ALPHAS = [0.03, 0.1, 0.2, 0.249]
+ALPHAS = [0.0, 0.05, 0.1, 0.2, 0.249, 0.25]
+SMOOTH_ALPHAS = [0.03, 0.1, 0.2, 0.249, 0.25]
 TF = 3.7  # an arbitrary maneuver time [s]
 
 # A TAMU-like rig: hub + 4 beams; the numbers only need to be plausible.
@@ -177,7 +177,7 @@ def test_derivative_interior_matches_hand_derivative(alpha: float) -> None:
 
 
 # ---------------------------------------------------------------------------------- Eq 15
-@pytest.mark.parametrize("alpha", [0.2, 0.1, 0.0, 0.249, 0.05])
+@pytest.mark.parametrize("alpha", [0.2, 0.1, 0.0, 0.249, 0.05, 0.25])
 def test_eq15_against_nested_quadrature(alpha: float) -> None:
     pts = breaks(alpha, TF)
     inner = lambda tau: F_quad(tau, alpha, TF)  # noqa: E731
@@ -420,7 +420,20 @@ def test_solve_eq15_alpha_picks_admissible_root() -> None:
     angle = accel * 0.18 * tf**2  # shape 0.18 <=> alpha^2 - 5 alpha + 0.7 = 0
     alpha = solve_eq15(tf=tf, angle=angle, accel=accel)
     assert alpha == pytest.approx((5 - math.sqrt(25 - 2.8)) / 2, rel=1e-13)
-    assert 0 <= alpha < ALPHA_MAX
+    assert 0 <= alpha <= ALPHA_MAX
+
+
+def test_alpha_quarter_is_admissible_and_has_no_coast() -> None:
+    """At alpha = 1/4 the coasts vanish: three blends meet at tf/4 and 3tf/4 (Fig 4), Eq 15's
+    factor is 21/160, and solve_eq15 returns 1/4 for the longest admissible tf."""
+    p = TorqueShapedProfile(ANGLE, U_MAX, INERTIA, 0.25)
+    assert shape_factor(0.25) == pytest.approx(21 / 160, rel=1e-15)
+    assert [(s.t0, s.t1) for s in p.segments()] == [(0.0, p.tf / 4), (p.tf / 4, 0.75 * p.tf),
+                                                    (0.75 * p.tf, p.tf)]
+    accel = U_MAX / INERTIA
+    assert solve_eq15(tf=p.tf, angle=ANGLE, accel=accel) == pytest.approx(0.25, abs=1e-12)
+    theta, rate, _ = p.states(p.tf * (1 - 1e-12))
+    assert theta == pytest.approx(ANGLE, rel=1e-9) and abs(rate) < 1e-9
 
 
 def test_solve_eq15_errors() -> None:
@@ -428,7 +441,7 @@ def test_solve_eq15_errors() -> None:
     tf_bb = 2 * math.sqrt(angle / accel)
     with pytest.raises(ValueError, match="shorter than the bang-bang"):
         solve_eq15(tf=0.99 * tf_bb, angle=angle, accel=accel)
-    with pytest.raises(ValueError, match="alpha >= 1/4"):
+    with pytest.raises(ValueError, match="alpha > 1/4"):
         solve_eq15(tf=math.sqrt(angle / (accel * 21 / 160)) * 1.001, angle=angle, accel=accel)
     with pytest.raises(ValueError, match="exactly three"):
         solve_eq15(tf=1.0, angle=1.0)
@@ -449,7 +462,7 @@ def test_solve_eq15_errors() -> None:
     ("kwargs", "name", "shown"),
     [
         ({"alpha": -0.1}, "alpha", "-0.1"),
-        ({"alpha": 0.25}, "alpha", "0.25"),
+        ({"alpha": 0.2501}, "alpha", "0.2501"),
         ({"alpha": 0.3}, "alpha", "0.3"),
         ({"alpha": float("nan")}, "alpha", "nan"),
         ({"u_max": 0.0}, "u_max", "0.0"),
@@ -471,7 +484,7 @@ def test_invalid_profile_inputs(kwargs: dict, name: str, shown: str) -> None:
         TorqueShapedProfile(**args)
     msg = str(info.value)
     assert shown in msg
-    allowed = {"alpha": "[0, 1/4)", "u_max": "(0, inf)", "inertia": "(0, inf)"}
+    allowed = {"alpha": "[0, 1/4]", "u_max": "(0, inf)", "inertia": "(0, inf)"}
     if name in allowed:
         assert allowed[name] in msg
     if name == "angle":
@@ -479,7 +492,7 @@ def test_invalid_profile_inputs(kwargs: dict, name: str, shown: str) -> None:
 
 
 def test_invalid_function_inputs() -> None:
-    with pytest.raises(ValueError, match=r"alpha.*\[0, 1/4\).*0\.5"):
+    with pytest.raises(ValueError, match=r"alpha.*\[0, 1/4\].*0\.5"):
         smooth_sign(0.1, 0.5, 1.0)
     with pytest.raises(ValueError, match=r"tf.*\(0, inf\).*-1"):
         smooth_sign_integral(0.1, 0.1, -1.0)

@@ -29,8 +29,8 @@ from slewopt.references import (
     versine_sign_integral,
 )
 
-ALPHAS = [0.0, 0.05, 0.1, 0.2, 0.249]
-SMOOTH_ALPHAS = [0.03, 0.1, 0.2, 0.249]
+ALPHAS = [0.0, 0.05, 0.1, 0.2, 0.249, 0.25]
+SMOOTH_ALPHAS = [0.03, 0.1, 0.2, 0.249, 0.25]
 TF = 3.7  # an arbitrary maneuver time [s]
 U_MAX = 1.75  # N m
 INERTIA = 8.65  # kg m^2
@@ -229,7 +229,7 @@ def test_bang_bang_fails_the_c1_check() -> None:
 def test_segments_reproduce_torque(alpha: float, angle: float) -> None:
     p = VersineProfile(angle, U_MAX, INERTIA, alpha)
     segs = p.segments()
-    assert len(segs) == (2 if alpha == 0.0 else 5)
+    assert len(segs) == (2 if alpha == 0.0 else 3 if alpha == 0.25 else 5)  # 1/4: no coasts
     assert segs[0].t0 == 0.0 and segs[-1].t1 == p.tf
     for s0, s1 in itertools.pairwise(segs):
         assert s1.t0 == s0.t1
@@ -271,7 +271,7 @@ def test_frozen_and_shapes() -> None:
     ("kwargs", "word"),
     [
         ({"alpha": -0.01}, "alpha"),
-        ({"alpha": VERSINE_ALPHA_MAX}, "alpha"),
+        ({"alpha": VERSINE_ALPHA_MAX + 1e-4}, "alpha"),
         ({"alpha": math.nan}, "alpha"),
         ({"angle": 0.0}, "angle"),
         ({"angle": math.inf}, "angle"),

@@ -37,7 +37,7 @@ A hub-beams problem (Junkins, Rahman & Bang 1991)::
     angle = "40 deg"                  # nonzero
     start = "0 deg"                   # optional
     torque_limit = "400 ozf*in"       # > 0
-    alpha = 0.2                       # optional, 0 <= alpha < 0.25
+    alpha = 0.2                       # optional, 0 <= alpha <= 0.25
     torque_rate_limit = "4000 ozf*in/s"  # optional, > 0
 
     [design]                          # optional
@@ -226,10 +226,12 @@ class _Table:
         _check_rule(value, rule, field, text)
         return value
 
-    def number(self, key: str, default: float, lo: float, hi: float, lo_open: bool) -> float:
-        span = f"{'(' if lo_open else '['}{lo:g}, {hi:g})"
+    def number(self, key: str, default: float, lo: float, hi: float, lo_open: bool,
+               hi_open: bool = True) -> float:
+        span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
         value = self.data.get(key, default)
-        ok = _is_number(value) and math.isfinite(value) and value < hi
+        ok = _is_number(value) and math.isfinite(value) and (value < hi if hi_open
+                                                             else value <= hi)
         if not (ok and (value > lo if lo_open else value >= lo)):
             raise ProblemError(self.name(key), value, f"must be a finite number in {span}")
         return float(value)
@@ -399,7 +401,7 @@ def _maneuver(top: _Table, coordinate: str) -> Maneuver:
         value = t.quantity(key, dim, rule, required=attr in ("angle", "torque_limit"))
         if value is not None:
             values[attr] = value
-    values["alpha"] = t.number("alpha", 0.2, 0.0, 0.25, lo_open=False)
+    values["alpha"] = t.number("alpha", 0.2, 0.0, 0.25, lo_open=False, hi_open=False)
     return Maneuver(**values)
 
 

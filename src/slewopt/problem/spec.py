@@ -181,7 +181,7 @@ class Maneuver:
     torque_limit : float
         ``u_max`` [N m] (or [N]).
     alpha : float
-        Torque-shaping parameter of the reference maneuver (Eq 15), ``0 <= alpha < 1/4``.
+        Torque-shaping parameter of the reference maneuver (Eq 15), ``0 <= alpha <= 1/4``.
     torque_rate_limit : float or None
         Optional ``|du/dt| <= r`` [N m/s] for optimal control; ``None`` for none.
     """

@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 ALPHA_MAX = 0.25
-"""Exclusive upper bound of the blend parameter: ``0 <= alpha < 1/4``."""
+"""Exclusive upper bound of the blend parameter: ``0 <= alpha <= 1/4``."""
 
 Step = Callable[[NDArray[np.float64], float, float, int], NDArray[np.float64]]
 """``step(t, a, w, order)``: the ``order``-fold integral (from ``a``) of a blend of width ``w``
@@ -44,13 +44,13 @@ starting at ``a``; ``order = 0`` is the blend itself."""
 
 
 def check_alpha(alpha: object) -> float:
-    """``alpha`` as a float, or ValueError unless it is finite and in ``[0, 1/4)``."""
+    """``alpha`` as a float, or ValueError unless it is finite and in ``[0, 1/4]``."""
     try:
         a = float(alpha)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         a = math.nan
-    if not (math.isfinite(a) and 0.0 <= a < ALPHA_MAX):
-        raise ValueError(f"alpha must be a finite number in [0, 1/4), got {alpha!r}")
+    if not (math.isfinite(a) and 0.0 <= a <= ALPHA_MAX):
+        raise ValueError(f"alpha must be a finite number in [0, 1/4], got {alpha!r}")
     return a
 
 
@@ -99,7 +99,7 @@ class BlendedSwitchProfile(Profile):
     inertia : float
         Design rigid inertia [kg m^2], ``> 0``.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4`` (``dt = alpha tf``).
+        Blend parameter, ``0 <= alpha <= 1/4`` (``dt = alpha tf``).
     start : float, optional
         Initial angle ``theta_o`` [rad]; default ``0``.
     """

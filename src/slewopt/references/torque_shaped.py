@@ -62,9 +62,9 @@ __all__ = [
 ]
 
 ALPHA_MAX = BLEND_ALPHA_MAX
-"""Exclusive upper bound of the shaping parameter: ``0 <= alpha < 1/4``."""
+"""Exclusive upper bound of the shaping parameter: ``0 <= alpha <= 1/4``."""
 
-_SHAPE_AT_ALPHA_MAX = 21.0 / 160.0  # shape_factor(1/4), the infimum over admissible alpha
+_SHAPE_AT_ALPHA_MAX = 21.0 / 160.0  # shape_factor(1/4), the least over admissible alpha
 _SHAPE_BANG_BANG = 0.25  # shape_factor(0)
 _ROUND_OFF = 1e-12  # relative slack when deciding that a solved alpha is bang-bang (0)
 
@@ -107,7 +107,7 @@ def smooth_sign(t: ArrayLike, alpha: float, tf: float) -> FloatOrArray:
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4`` (``0`` is the bang-bang sign function).
+        Shaping parameter, ``0 <= alpha <= 1/4`` (``0`` is the bang-bang sign function).
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -149,7 +149,7 @@ def smooth_sign_integral(t: ArrayLike, alpha: float, tf: float) -> FloatOrArray:
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4``.
+        Shaping parameter, ``0 <= alpha <= 1/4``.
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -188,7 +188,7 @@ def smooth_sign_double_integral(t: ArrayLike, alpha: float, tf: float) -> FloatO
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4``.
+        Shaping parameter, ``0 <= alpha <= 1/4``.
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -212,12 +212,12 @@ def smooth_sign_double_integral(t: ArrayLike, alpha: float, tf: float) -> FloatO
 def shape_factor(alpha: float) -> float:
     """Eq 15 factor ``1/4 - alpha/2 + alpha^2/10`` (``= G(tf) / tf^2``).
 
-    Decreases from ``1/4`` (bang-bang, ``alpha = 0``) towards ``21/160`` as ``alpha -> 1/4``.
+    Decreases from ``1/4`` (bang-bang, ``alpha = 0``) to ``21/160`` at ``alpha = 1/4``.
 
     Parameters
     ----------
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4``.
+        Shaping parameter, ``0 <= alpha <= 1/4``.
 
     Returns
     -------
@@ -245,7 +245,7 @@ def maneuver_time(angle: float, u_max: float, inertia: float, alpha: float) -> f
     inertia : float
         Rigid inertia [kg m^2], ``> 0``.
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4``.
+        Shaping parameter, ``0 <= alpha <= 1/4``.
 
     Returns
     -------
@@ -277,7 +277,7 @@ def solve_eq15(
     Parameters
     ----------
     alpha : float, optional
-        Shaping parameter, ``0 <= alpha < 1/4``.
+        Shaping parameter, ``0 <= alpha <= 1/4``.
     tf : float, optional
         Maneuver time [s], ``> 0``.
     angle : float, optional
@@ -288,15 +288,15 @@ def solve_eq15(
     Returns
     -------
     float
-        The missing quantity: ``alpha`` (the root of the quadratic in ``[0, 1/4)``; the other
+        The missing quantity: ``alpha`` (the root of the quadratic in ``[0, 1/4]``; the other
         root exceeds 2), ``tf`` (Eq 16), ``|angle|`` or ``accel``.
 
     Raises
     ------
     ValueError
         If not exactly three are given, a given one is inadmissible, or no ``alpha`` in
-        ``[0, 1/4)`` fits: ``tf`` shorter than the bang-bang time ``2 sqrt(|angle|/accel)``, or
-        ``tf`` so long that it would need ``alpha >= 1/4``.
+        ``[0, 1/4]`` fits: ``tf`` shorter than the bang-bang time ``2 sqrt(|angle|/accel)``, or
+        ``tf`` so long that it would need ``alpha > 1/4``.
     """
     given = {"alpha": alpha, "tf": tf, "angle": angle, "accel": accel}
     missing = [k for k, v in given.items() if v is None]
@@ -325,14 +325,15 @@ def solve_eq15(
             f"no admissible alpha: tf={T!r} s is shorter than the bang-bang (minimum) time "
             f"{tf_bb!r} s for |angle|={th!r}, accel={acc!r}"
         )
-    if c <= _SHAPE_AT_ALPHA_MAX:
+    if c < _SHAPE_AT_ALPHA_MAX * (1.0 - _ROUND_OFF):
         tf_hi = math.sqrt(th / (acc * _SHAPE_AT_ALPHA_MAX))
         raise ValueError(
-            f"no admissible alpha: tf={T!r} s would need alpha >= 1/4; for |angle|={th!r}, "
-            f"accel={acc!r} tf must lie in [{tf_bb!r}, {tf_hi!r}) s"
+            f"no admissible alpha: tf={T!r} s would need alpha > 1/4; for |angle|={th!r}, "
+            f"accel={acc!r} tf must lie in [{tf_bb!r}, {tf_hi!r}] s"
         )
-    c = min(c, _SHAPE_BANG_BANG)
-    return max(0.0, (5.0 - 20.0 * c) / (5.0 + math.sqrt(15.0 + 40.0 * c)))
+    c = min(max(c, _SHAPE_AT_ALPHA_MAX), _SHAPE_BANG_BANG)
+    a = (5.0 - 20.0 * c) / (5.0 + math.sqrt(15.0 + 40.0 * c))
+    return min(max(0.0, a), ALPHA_MAX)
 
 
 # ----------------------------------------------------------------------------------- profiles
@@ -353,7 +354,7 @@ class TorqueShapedProfile(BlendedSwitchProfile):
     inertia : float
         Design rigid inertia [kg m^2], ``> 0``.
     alpha : float
-        Shaping parameter, ``0 <= alpha < 1/4`` (``dt = alpha tf``).
+        Shaping parameter, ``0 <= alpha <= 1/4`` (``dt = alpha tf``).
     start : float, optional
         Initial angle ``theta_o`` [rad]; default ``0``.
 

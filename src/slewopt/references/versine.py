@@ -26,7 +26,7 @@ Evaluating the double integral at ``tf`` (the ends of the three blends contribut
 ``w^2 (1/4 - 1/pi^2)`` each, weighted 1, -2 x 4, 1) gives the shape factor
 
     theta_f - theta_o = (u_max / I) c(alpha) tf^2,
-    c(alpha) = 1/4 - alpha/2 + (6/pi^2 - 1/2) alpha^2,       0 <= alpha < 1/4,
+    c(alpha) = 1/4 - alpha/2 + (6/pi^2 - 1/2) alpha^2,       0 <= alpha <= 1/4,
 
 (compare Eq 15's ``1/4 - alpha/2 + alpha^2/10`` for the cubic blends: ``6/pi^2 - 1/2 = 0.10793``).
 ``c`` decreases from ``1/4`` at ``alpha = 0`` to ``c(1/4) = 1/8 + (6/pi^2 - 1/2)/16 = 0.131745``,
@@ -68,7 +68,7 @@ __all__ = [
 ]
 
 VERSINE_ALPHA_MAX = BLEND_ALPHA_MAX
-"""Exclusive upper bound of the blend parameter: ``0 <= alpha < 1/4``."""
+"""Upper bound of the blend parameter, included: ``0 <= alpha <= 1/4``."""
 
 VERSINE_QUADRATIC_COEFF = 6.0 / math.pi**2 - 0.5
 """Coefficient of ``alpha^2`` in the versine shape factor, ``6/pi^2 - 1/2 = 0.107927...``."""
@@ -112,7 +112,7 @@ def versine_sign(t: ArrayLike, alpha: float, tf: float) -> FloatOrArray:
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4`` (``0`` is the bang-bang sign function).
+        Blend parameter, ``0 <= alpha <= 1/4`` (``0`` is the bang-bang sign function).
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -153,7 +153,7 @@ def versine_sign_integral(t: ArrayLike, alpha: float, tf: float) -> FloatOrArray
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4``.
+        Blend parameter, ``0 <= alpha <= 1/4``.
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -192,7 +192,7 @@ def versine_sign_double_integral(t: ArrayLike, alpha: float, tf: float) -> Float
     t : array_like
         Time(s) [s]; ``+-inf`` allowed.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4``.
+        Blend parameter, ``0 <= alpha <= 1/4``.
     tf : float
         Maneuver time [s], ``> 0``.
 
@@ -216,13 +216,13 @@ def versine_sign_double_integral(t: ArrayLike, alpha: float, tf: float) -> Float
 def versine_shape_factor(alpha: float) -> float:
     """Shape factor ``c(alpha) = 1/4 - alpha/2 + (6/pi^2 - 1/2) alpha^2 = G(tf) / tf^2``.
 
-    Decreases from ``1/4`` (bang-bang) to ``1/8 + (6/pi^2 - 1/2)/16 = 0.131745...`` as
-    ``alpha -> 1/4``.
+    Decreases from ``1/4`` (bang-bang) to ``1/8 + (6/pi^2 - 1/2)/16 = 0.131745...`` at
+    ``alpha = 1/4``.
 
     Parameters
     ----------
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4``.
+        Blend parameter, ``0 <= alpha <= 1/4``.
 
     Returns
     -------
@@ -250,7 +250,7 @@ def versine_maneuver_time(angle: float, u_max: float, inertia: float, alpha: flo
     inertia : float
         Rigid inertia [kg m^2], ``> 0``.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4``.
+        Blend parameter, ``0 <= alpha <= 1/4``.
 
     Returns
     -------
@@ -286,7 +286,7 @@ class VersineProfile(BlendedSwitchProfile):
     inertia : float
         Design rigid inertia [kg m^2], ``> 0``.
     alpha : float
-        Blend parameter, ``0 <= alpha < 1/4`` (``dt = alpha tf``).
+        Blend parameter, ``0 <= alpha <= 1/4`` (``dt = alpha tf``).
     start : float, optional
         Initial angle ``theta_o`` [rad]; default ``0``.
 
