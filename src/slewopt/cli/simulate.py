@@ -46,6 +46,12 @@ def register(sub) -> None:
                    "sampled stand-in)")
     p.add_argument("--allow-unstable", action="store_true",
                    help="simulate gains outside the Lyapunov-stable region")
+    p.add_argument("--open-loop", action="store_true",
+                   help="no feedback: the law's reference torque alone (law II or exact)")
+    p.add_argument("--no-friction", action="store_true", help="no bearing friction (Eq 23)")
+    p.add_argument("--impulse", action="append", default=[], metavar="T,J",
+                   help="impulsive hub disturbance at T s of J (problem's torque unit * s), "
+                   "e.g. 1.5,10; repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save the histories (PNG, PDF, SVG)")
     p.set_defaults(run=run)
@@ -66,6 +72,18 @@ def parse_gains(text: str | None, law: str, torque_unit: str) -> tuple[float, fl
     return vals[0] * k, vals[1] * k, vals[2]
 
 
+def parse_impulses(texts: list[str], torque_unit: str) -> list[tuple[float, float]]:
+    """``--impulse T,J`` values (s, torque unit * s) -> SI pairs."""
+    out = []
+    for text in texts:
+        try:
+            t, j = (float(v) for v in text.split(","))
+        except ValueError:
+            raise ValueError(f"--impulse = {text!r}: must be two numbers T,J") from None
+        out.append((t, j / to_display(1.0, torque_unit)))
+    return out
+
+
 def run(args) -> int:
     """Simulate and print the metrics (text or JSON)."""
     problem = plant_problem(load(args), ideal=args.ideal)
@@ -75,9 +93,13 @@ def run(args) -> int:
         problem = dataclasses.replace(problem, structure=dataclasses.replace(
             problem.structure, damping_ratio=args.damping))
     u = problem.units
-    g = parse_gains(args.gains, args.law, u.torque)
+    g = (0.0, 0.0, 0.0) if args.open_loop else parse_gains(args.gains, args.law, u.torque)
     gains = Gains(*g, allow_unstable=args.allow_unstable)
     u_max = None if args.umax is None else args.umax / to_display(1.0, u.torque)
+    extra = {"impulses": parse_impulses(args.impulse, u.torque), "friction": not args.no_friction,
+             "open_loop": args.open_loop}
+    if args.plant == "nonlinear" and (args.impulse or args.no_friction or args.open_loop):
+        raise ValueError("--open-loop, --no-friction and --impulse: with --plant linear only")
     if args.plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear
 
@@ -90,11 +112,13 @@ def run(args) -> int:
         modal = truncate(build_model(problem, args.elements), args.modes)
         result = run_problem(problem, modal, args.law, gains, ideal=args.ideal,
                              alpha=args.alpha, u_max=u_max, seed=args.seed,
-                             duration=args.duration, band_fraction=args.band)
+                             duration=args.duration, band_fraction=args.band, **extra)
     met = result.metrics.member(0)
     cfg = result.config
     continuous = args.ideal and args.plant == "linear"  # the nonlinear ideal run is sampled
-    if continuous:
+    if args.open_loop:
+        loop = {"open_loop": True}
+    elif continuous:
         poles = np.linalg.eigvals(closed_loop_matrix(modal, gains))
         flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
         loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
@@ -125,7 +149,8 @@ def run(args) -> int:
         "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
         if np.isfinite(met["peak_tip_deflection"]) else None,
         ("saturation_switches" if continuous else "bearing_events"): result.history.events,
-        ("continuous_loop" if continuous else "sampled_loop"): loop,
+        ("open_loop" if args.open_loop else "continuous_loop" if continuous
+         else "sampled_loop"): loop,
         "units": {"peak_torque": u.torque, "residual_energy": u.torque,
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length},
     }
@@ -136,8 +161,9 @@ def run(args) -> int:
         return 0
     setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if args.plant == "nonlinear"
                else "ideal (exact continuous loop, no friction or noise)") if args.ideal else (
-        f"realistic ({cfg.sample_rate:g} Hz loop, encoder, rate filter, gauges, friction, "
-        f"disturbances, seed {args.seed})")
+        f"realistic ({cfg.sample_rate:g} Hz loop, encoder, rate filter, gauges, "
+        f"{'no friction' if args.no_friction else 'friction'}, disturbances"
+        f"{f' + {len(args.impulse)} impulses' if args.impulse else ''}, seed {args.seed})")
     print(f"{problem.name}: law {args.law}, gains {d['gains'][0]:g}, {d['gains'][1]:g}, "
           f"{d['gains'][2]:g}; {setting}; {args.plant} plant, rigid + {modal.n_modes - 1} "
           f"modes, damping "
@@ -152,7 +178,9 @@ def run(args) -> int:
     if d["peak_root_moment"] is not None:
         rows.append([f"peak root moment [{u.torque}]", f"{d['peak_root_moment']:.1f}"])
         rows.append([f"peak tip deflection [{u.length}]", f"{d['peak_tip_deflection']:.3f}"])
-    if continuous:
+    if args.open_loop:
+        rows.append(["loop", "open (no feedback)"])
+    elif continuous:
         rows.append(["continuous loop: largest pole real part [1/s]",
                      f"{loop['max_real_part']:.4g}" + ("" if loop["stable"] else " UNSTABLE")])
     else:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +36,7 @@ from slewopt.problem.spec import HubBeamStructure, Problem
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
 __all__ = ["IDEAL_OUTPUT_STEP", "IDEAL_RATE", "LAWS", "ClosedLoopRun", "IdealLoopConfig",
-           "loop_config", "make_reference", "plant_problem", "run_problem"]
+           "check_impulses", "loop_config", "make_reference", "plant_problem", "run_problem"]
 
 LAWS = ("I", "II", "exact")
 IDEAL_RATE = 2000.0
@@ -86,20 +87,43 @@ def plant_problem(problem: Problem, *, ideal: bool = False) -> Problem:
         problem.structure, damping_ratio=zeta))
 
 
+def check_impulses(impulses: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    """Impulsive disturbances as sorted ``(time [s], angular impulse [N m s])`` pairs, or
+    ValueError naming the bad one (times finite and >= 0, impulses finite)."""
+    out = []
+    for item in impulses:
+        try:
+            t, j = (float(v) for v in item)
+        except (TypeError, ValueError):
+            raise ValueError(f"impulse {item!r}: must be a pair (time, angular impulse)") from None
+        if not (math.isfinite(t) and t >= 0 and math.isfinite(j)):
+            raise ValueError(f"impulse {item!r}: time must be finite and >= 0 [s], the impulse "
+                             "finite [N m s]")
+        out.append((t, j))
+    return tuple(sorted(out))
+
+
 def loop_config(problem: Problem, *, ideal: bool = False, u_max: float | None = None,
                 seed: int = 0, duration: float | None = None,
-                output_step: float | None = None) -> LoopConfig:
+                output_step: float | None = None,
+                impulses: Sequence[tuple[float, float]] = ()) -> LoopConfig:
     """The digital loop of the problem's experiment, or the ideal one.
 
     Ideal: an :class:`IdealLoopConfig`, the exact continuous law (exact sensors, no friction,
     noise or disturbance; torque saturation stays) with outputs every ``output_step``
     (default ``IDEAL_OUTPUT_STEP``); its ``sample_rate`` is ``IDEAL_RATE``, for the tools that
-    need a sampled stand-in. ``output_step`` is ignored by the realistic loop.
+    need a sampled stand-in. ``output_step`` is ignored by the realistic loop. ``impulses``
+    (``(time [s], angular impulse [N m s])`` on the hub, on top of the white disturbance) need
+    the realistic loop.
     """
     e = problem.experiment
     u_max = problem.maneuver.torque_limit if u_max is None else u_max
     duration = e.duration if duration is None else duration
+    impulses = check_impulses(impulses)
     if ideal:
+        if impulses:
+            raise ValueError("impulses: the ideal (continuous) loop has no disturbances; "
+                             "impulsive disturbances need the realistic loop")
         return IdealLoopConfig(sample_rate=IDEAL_RATE, substeps=1, duration=duration,
                                u_max=u_max, seed=seed,
                                output_step=IDEAL_OUTPUT_STEP if output_step is None
@@ -121,7 +145,7 @@ def loop_config(problem: Problem, *, ideal: bool = False, u_max: float | None = 
     )
     return LoopConfig(sample_rate=e.sample_rate, substeps=substeps, duration=duration,
                       u_max=u_max, sensors=sensors, disturbance_sigma=e.disturbance_sigma,
-                      seed=seed)
+                      impulses=impulses, seed=seed)
 
 
 def make_reference(problem: Problem, modal: ModalModel, law: str, config: LoopConfig, *,
@@ -167,7 +191,9 @@ class ClosedLoopRun:
 def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np.ndarray, *,
                 ideal: bool = False, alpha: float | None = None, u_max: float | None = None,
                 seed: int = 0, duration: float | None = None, band_fraction: float = 0.02,
-                store_outputs: bool = True, output_step: float | None = None) -> ClosedLoopRun:
+                store_outputs: bool = True, output_step: float | None = None,
+                impulses: Sequence[tuple[float, float]] = (), friction: bool = True,
+                open_loop: bool = False) -> ClosedLoopRun:
     """Fly the problem's slew with ``law`` and ``gains`` (one :class:`Gains` or an (n, 3) batch
     already checked against the stable region).
 
@@ -175,9 +201,20 @@ def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np
     (:func:`~slewopt.loop.continuous.simulate_continuous`; the Eq 20 reference rebuilt exactly
     from ``modal``, its design model), outputs every ``output_step`` (default
     ``IDEAL_OUTPUT_STEP``).
+
+    ``impulses``: impulsive hub disturbances ``(time [s], angular impulse [N m s])``
+    (realistic loop). ``friction=False`` takes the bearing friction of Eq 23 out (the paper's
+    Fig 8 simulations model the disturbance as white noise plus impulses only). ``open_loop``:
+    no feedback at all, the reference torque of law II (or exact) applied through the hold
+    (``gains`` ignored; the paper's "all g_i = 0" of Fig 8a-b); law I has no reference torque.
     """
+    if open_loop:
+        if law == "I":
+            raise ValueError("open loop: law I has no reference torque (its open loop applies "
+                             "nothing); use law II or exact")
+        gains = np.zeros((1, 3))
     config = loop_config(problem, ideal=ideal, u_max=u_max, seed=seed, duration=duration,
-                         output_step=output_step)
+                         output_step=output_step, impulses=impulses)
     ref = make_reference(problem, modal, law, config, alpha=alpha, u_max=u_max)
     g = gains.as_array() if isinstance(gains, Gains) else np.atleast_2d(gains)
     m = problem.maneuver
@@ -187,7 +224,8 @@ def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np
                                    design=modal, store_outputs=store_outputs)
     else:
         e = problem.experiment
-        plant = FrictionPlant(modal, e.friction_coulomb, e.friction_viscous)
+        plant = (FrictionPlant(modal, e.friction_coulomb, e.friction_viscous) if friction
+                 else FrictionPlant(modal, 0.0, 0.0))
         hist = simulate_loop(plant, ref, g, modal.rest_state(m.start), config,
                              store_outputs=store_outputs)
     metrics = slew_metrics(hist, modal, m.start, m.final, u_max=config.u_max,
