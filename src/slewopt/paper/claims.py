@@ -131,8 +131,9 @@ class Claim:
         """One line: the measure, its value against the tolerance, and the note if the claim is
         not fully reproduced."""
         d, tol, u = self.deviation, self.tolerance, f" {self.unit}" if self.unit else ""
+        n = _digits(self)
         measure = {
-            "rel": (f"|{_g(self.slewopt)} - {_g(self.paper)}| / {_g(abs(self.paper))} = "
+            "rel": (f"|{_g(self.slewopt, n)} - {_g(self.paper, n)}| / {_g(abs(self.paper))} = "
                     f"{_pct(d)}", _pct(tol)),
             "abs": (f"|{_g(self.slewopt)} - {_g(self.paper)}| = {_g(d)}{u}", f"{_g(tol)}{u}"),
             "log10": (f"|log10 {_g(self.slewopt)} - log10 {_g(self.paper)}| = {d:.2f} orders",
@@ -158,8 +159,15 @@ class Claim:
         return d
 
 
-def _g(x: float) -> str:
-    return "inf" if not math.isfinite(x) else f"{x:.4g}"
+def _g(x: float, digits: int = 4) -> str:
+    return ("inf" if x > 0 else "-inf") if not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+def _digits(c: Claim) -> int:
+    """Significant digits that show a deviation of the size of the tolerance."""
+    if c.comparison == "rel" and 0 < c.tolerance < 1e-4:
+        return min(15, 2 + math.ceil(-math.log10(c.tolerance)))
+    return 4
 
 
 def _pct(x: float) -> str:
@@ -169,8 +177,8 @@ def _pct(x: float) -> str:
 def claims_table(claims: Sequence[Claim]) -> str:
     """A plain-text table (what the command prints): claim, paper, slewopt, tolerance,
     verdict."""
-    rows = [[c.key, c.paper_text, f"{_g(c.slewopt)} {c.unit}".strip(), _tol(c), c.verdict]
-            for c in claims]
+    rows = [[c.key, c.paper_text, f"{_g(c.slewopt, _digits(c))} {c.unit}".strip(), _tol(c),
+             c.verdict] for c in claims]
     head = ["claim", "paper", "slewopt", "tolerance", "verdict"]
     w = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
     lines = ["  ".join(h.ljust(n) for h, n in zip(head, w, strict=True)),
@@ -180,7 +188,8 @@ def claims_table(claims: Sequence[Claim]) -> str:
 
 
 def _tol(c: Claim) -> str:
-    return {"rel": f"{_pct(c.tolerance)} rel", "abs": f"{_g(c.tolerance)} {c.unit}".strip(),
+    rel = f"{c.tolerance:.3g} rel" if c.tolerance < 1e-4 else f"{_pct(c.tolerance)} rel"
+    return {"rel": rel, "abs": f"{_g(c.tolerance)} {c.unit}".strip(),
             "log10": f"{c.tolerance:g} orders",
             "at_least": f">= {_g(c.paper)} - {_g(c.tolerance)}",
             "at_most": f"<= {_g(c.paper)} + {_g(c.tolerance)}"}[c.comparison]
@@ -196,7 +205,7 @@ def claims_markdown(claims: Sequence[Claim], assumptions: Sequence[Assumption], 
             "assumed |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for c in claims:
         cells = [f"**{c.key}**: {c.claim}", c.source, c.quantity, c.paper_text,
-                 f"{_g(c.slewopt)} {c.unit}".strip(), _tol(c), c.verdict, c.reason,
+                 f"{_g(c.slewopt, _digits(c))} {c.unit}".strip(), _tol(c), c.verdict, c.reason,
                  c.assumed or "-"]
         out.append("| " + " | ".join(x.replace("|", "/") for x in cells) + " |")
     counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}

@@ -117,7 +117,7 @@ def build_claims(problem: Problem, surf: compute.SurfaceStudy, ex: compute.Exper
             f"t_f at which Eq 12 with Eq 13's f, integrated twice by quadrature, reaches "
             f"{deg(abs(m.angle)):.4g} deg (u_max {m.torque_limit * k:.4g} {tq}, design "
             "inertia)", "s", maneuver_time(m.angle, m.torque_limit, ii, a),
-            f"{maneuver_time(m.angle, m.torque_limit, ii, a):.6g} s (Eq 16)",
+            f"{maneuver_time(m.angle, m.torque_limit, ii, a):.11g} s (Eq 16)",
             compute.eq16_by_quadrature(m.angle, m.torque_limit, ii, a), "rel", 1e-9))
     s = problem.structure
     if isinstance(s, HubBeamStructure):
