@@ -17,6 +17,8 @@ demo: $(BIN)/slewopt
 	$(BIN)/slewopt mintime problems/tamu1991.toml --modes 2
 	$(BIN)/slewopt compare problems/tamu1991.toml
 	$(BIN)/slewopt simulate problems/tamu1991.toml --law II
+	$(BIN)/slewopt paper problems/tamu1991.toml --out out/paper --quick
+	@echo "make demo: the paper's quick reproduction (Figs 4-10, claims.md, claims.json) is in out/paper/"
 
 test: $(BIN)/slewopt
 	$(BIN)/ruff check .
@@ -25,6 +27,7 @@ test: $(BIN)/slewopt
 bench: $(BIN)/slewopt
 	$(BIN)/python bench/bench_model.py
 	$(BIN)/python bench/bench_surfaces.py
+	$(BIN)/python bench/bench_fig7.py --sample 100
 	$(BIN)/python bench/bench_mintime.py 20
 	$(BIN)/python bench/bench_loop.py
 	$(BIN)/python bench/bench_tune.py --quick

@@ -138,14 +138,19 @@ class Claim:
             "abs": (f"|{_g(self.slewopt)} - {_g(self.paper)}| = {_g(d)}{u}", f"{_g(tol)}{u}"),
             "log10": (f"|log10 {_g(self.slewopt)} - log10 {_g(self.paper)}| = {d:.2f} orders",
                       f"{tol:g} orders"),
-            "at_least": (f"{_g(self.slewopt)}{u} falls {_g(d)}{u} short of >= {_g(self.paper)}",
-                         f"{_g(tol)}{u}"),
-            "at_most": (f"{_g(self.slewopt)}{u} exceeds <= {_g(self.paper)} by {_g(d)}{u}",
-                        f"{_g(tol)}{u}"),
+            "at_least": (f"{_g(self.slewopt)}{u} is {_g(d)}{u} below the bound >= "
+                         f"{_g(self.paper)}{u}", f"the slack {_g(tol)}{u}"),
+            "at_most": (f"{_g(self.slewopt)}{u} is {_g(d)}{u} above the bound <= "
+                        f"{_g(self.paper)}{u}", f"the slack {_g(tol)}{u}"),
         }[self.comparison]
         v = self.verdict
-        rel = "<=" if v == "reproduced" else ">"
-        text = f"{measure[0]} {rel} {measure[1]}"
+        bound = self.comparison in ("at_least", "at_most")
+        rel = ("within" if v == "reproduced" else "beyond") if bound else (
+            "<=" if v == "reproduced" else ">")
+        text = f"{measure[0]}, {rel} {measure[1]}" if bound else f"{measure[0]} {rel} {measure[1]}"
+        if self.comparison in ("at_least", "at_most") and d == 0:
+            op = ">=" if self.comparison == "at_least" else "<="
+            text = f"{_g(self.slewopt)}{u} {op} {_g(self.paper)}{u}: the bound holds"
         if v == "partly":
             text += f" (within {PARTLY_FACTOR:g}x)"
         if v != "reproduced" and self.note:
@@ -207,7 +212,7 @@ def claims_markdown(claims: Sequence[Claim], assumptions: Sequence[Assumption], 
         cells = [f"**{c.key}**: {c.claim}", c.source, c.quantity, c.paper_text,
                  f"{_g(c.slewopt, _digits(c))} {c.unit}".strip(), _tol(c), c.verdict, c.reason,
                  c.assumed or "-"]
-        out.append("| " + " | ".join(x.replace("|", "/") for x in cells) + " |")
+        out.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
     counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
     out += ["", "Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + f" (of "
             f"{len(claims)}). A deviation within the tolerance is reproduced, within "

@@ -108,8 +108,8 @@ class PaperConfig:
 
     @classmethod
     def quick_run(cls) -> PaperConfig:
-        """Coarser surfaces, fewer modes and elements, a smaller law I search."""
-        return cls(quick=True, grid=16, elements=12, loop_modes=6, saturation_grid=4)
+        """Coarser surfaces, fewer modes and elements."""
+        return cls(quick=True, grid=16, elements=12, loop_modes=6)
 
 
 # ----------------------------------------------------------------------------- Fig 4, Eq 16

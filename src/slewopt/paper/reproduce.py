@@ -197,7 +197,9 @@ def build_claims(problem: Problem, surf: compute.SurfaceStudy, ex: compute.Exper
         f"over {st.size} law I gain sets with g1 |theta_f - theta_o| <= u_max / settling time "
         "of the paper's gains", "", 0.1, "< 10 %",
         1 - best / l1["settling_time"] if math.isfinite(best) else -math.inf, "at_most", 0.02,
-        assumed="hub inertia; damping; friction"))
+        assumed="hub inertia; damping; friction",
+        note="on this plant a softer law I (smaller g1, more g2) settles sooner without "
+             "saturating: the hub comes to rest inside the band (see slewopt tune --law I)"))
     closed = ex.closed_loop.history
     opened = ex.open_loop.history
     err_c = np.max(np.abs(closed.theta[0] - ex.closed_loop.reference.at(closed.t)[1]))
