@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from slewopt.cli.common import dumps
 from slewopt.paper import PaperConfig, claims_table, reproduce
 from slewopt.problem.load import load_problem
@@ -24,6 +26,9 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Reproduce, then print the claims table (text or JSON)."""
+    out = Path(args.out)
+    if not str(args.out).strip() or (out.exists() and not out.is_dir()):
+        raise ValueError(f"--out = {args.out!r}: must be a folder (created if missing)")
     problem = load_problem(args.problem)
     cfg = PaperConfig.quick_run() if args.quick else PaperConfig()
     if args.no_3d:
