@@ -109,6 +109,10 @@ def test_claim_rules():
         Claim(**base, paper=1.0, slewopt=1.0, comparison="rel", tolerance=-1.0)
 
 
-def test_paper_refuses_a_lumped_problem(tmp_path, capsys):
+def test_paper_refuses_a_lumped_problem_and_a_file_as_folder(tmp_path, capsys):
     assert main(["paper", "problems/two_mass.toml", "--out", str(tmp_path), "--quick"]) == 2
     assert "hub-beams" in capsys.readouterr().err
+    f = tmp_path / "taken"
+    f.write_text("x")
+    assert main(["paper", "--out", str(f), "--quick"]) == 2
+    assert "--out" in capsys.readouterr().err
