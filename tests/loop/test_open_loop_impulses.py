@@ -78,3 +78,16 @@ def test_simulate_open_loop_cli(capsys):
     d = json.loads(capsys.readouterr().out)
     assert code == 0 and d["open_loop"] == {"open_loop": True} and d["gains"] == [0, 0, 0]
     assert main(["simulate", TAMU, "--law", "II", "--impulse", "1"]) == 2
+
+
+def test_run_figure_in_the_problems_units(quiet):
+    """Closed-loop figures read in the problem's units (ozf*in, in), SI by default."""
+    modal = truncate(build_model(quiet, 8), 2)
+    run = run_problem(quiet, modal, "II", Gains(21.0, 5.6, 0.0), duration=2.0)
+    k = to_display(1.0, "ozf*in")
+    fig = run.plot(units=quiet.units)
+    ax_t, ax_m = fig.axes[2], fig.axes[3]
+    assert "ozf*in" in ax_t.get_ylabel() and "ozf*in" in ax_m.get_ylabel()
+    assert "[in]" in fig.axes[4].get_ylabel()
+    np.testing.assert_allclose(ax_t.lines[0].get_ydata(), k * run.history.torque[0])
+    assert "N m" in run.plot().axes[2].get_ylabel()

@@ -155,7 +155,7 @@ def run(args) -> int:
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length},
     }
     if args.plot:
-        result.plot(args.plot)
+        result.plot(args.plot, units=u)
     if args.json:
         print(dumps(d))
         return 0

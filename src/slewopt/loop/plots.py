@@ -10,8 +10,16 @@ from slewopt._io import atomic_write
 __all__ = ["plot_run"]
 
 
-def plot_run(run, path=None, *, member: int = 0) -> Figure:
-    """Hub angle (with reference), rate, torque, root moment and tip deflection."""
+def plot_run(run, path=None, *, member: int = 0, units=None) -> Figure:
+    """Hub angle (with reference), rate, torque, root moment and tip deflection; torques and
+    lengths in ``units`` (a :class:`~slewopt.problem.spec.DisplayUnits`, e.g. the problem's;
+    default N m and mm)."""
+    from slewopt.problem.units import to_display
+
+    tq = "N m" if units is None else units.torque
+    ln = "mm" if units is None else units.length
+    k_t = 1.0 if units is None else to_display(1.0, units.torque)
+    k_l = 1e3 if units is None else to_display(1.0, units.length)
     h = run.history
     fig = Figure(figsize=(12, 9), layout="constrained")
     axes = fig.subplots(3, 2).ravel()
@@ -25,10 +33,10 @@ def plot_run(run, path=None, *, member: int = 0) -> Figure:
     axes[1].plot(t, deg(h.rate[member]), label="hub rate")
     axes[1].plot(t, deg(np.broadcast_to(w_r, t.shape)), "--", lw=0.9, label="reference")
     axes[1].set(ylabel="rate [deg/s]", title="Hub rate")
-    axes[2].plot(t, h.torque[member], lw=0.9)
-    axes[2].set(ylabel="torque [N m]", title="Applied (saturated) torque")
-    for ax, name, scale, label in ((axes[3], "root_moment", 1.0, "root moment M0 [N m]"),
-                                   (axes[4], "tip_deflection", 1e3, "tip deflection [mm]")):
+    axes[2].plot(t, k_t * h.torque[member], lw=0.9)
+    axes[2].set(ylabel=f"torque [{tq}]", title="Applied (saturated) torque")
+    for ax, name, scale, label in ((axes[3], "root_moment", k_t, f"root moment M0 [{tq}]"),
+                                   (axes[4], "tip_deflection", k_l, f"tip deflection [{ln}]")):
         if name in h.outputs:
             ax.plot(t, scale * h.outputs[name][member], lw=0.8)
         ax.set(ylabel=label, title=label.split(" [")[0][0].upper() + label.split(" [")[0][1:])
