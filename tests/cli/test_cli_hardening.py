@@ -31,7 +31,7 @@ def no_run(monkeypatch):
 
 @pytest.mark.parametrize(("flag", "value", "words"), [
     ("--plot", "/proc/self/x.png", "cannot write in /proc"),
-    ("--plot", "out", "no extension"),
+    ("--plot", "fig-without-extension", "no extension"),  # not "out": make demo writes out/
     ("--plot", "out.xyz", "extension '.xyz'"),
     ("--plot", "", "must be a file name"),
 ])
