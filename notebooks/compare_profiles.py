@@ -40,9 +40,9 @@ PROBLEM = ROOT / "problems" / "tamu1991.toml"
 
 problem = load_problem(PROBLEM)
 u = problem.units
-modal = truncate(build_model(problem, 10 if QUICK else 20), 4 if QUICK else 10)
+modal = truncate(build_model(problem, 8 if QUICK else 20), 3 if QUICK else 10)
 profiles = standard_profiles(problem, modal)
-factors = np.linspace(0.5, 1.5, 21 if QUICK else 201)  # plant frequency factors of the band
+factors = np.linspace(0.5, 1.5, 11 if QUICK else 201)  # plant frequency factors of the band
 cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, factors=factors)
 
 # %% [markdown]
