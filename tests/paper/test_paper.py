@@ -1,6 +1,8 @@
 """``slewopt paper --quick``: the files, the claims rows, verdicts that follow from the numbers."""
 
+import contextlib
 import dataclasses
+import io
 import json
 import math
 from pathlib import Path
@@ -16,10 +18,13 @@ FIGURES = ("fig4", "fig5_7", "fig5_7_3d", "fig8", "fig9", "fig10")
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """One quick reproduction (the command, as a user runs it), shared by the tests here."""
+    """One quick reproduction (the command, as a user runs it, with --json), shared by the
+    tests here."""
     out = tmp_path_factory.mktemp("paper")
-    code = main(["paper", "--out", str(out), "--quick"])
-    return code, out
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["paper", "--out", str(out), "--quick", "--json"])
+    return code, out, json.loads(buf.getvalue())
 
 
 def _verdict(row: dict, factor: float) -> str:
@@ -35,8 +40,9 @@ def _verdict(row: dict, factor: float) -> str:
 
 
 def test_quick_run_writes_every_figure_and_both_claims_files(quick_run):
-    code, out = quick_run
-    assert code == 0
+    code, out, printed = quick_run
+    assert code == 0 and printed["mode"] == "quick"
+    assert sorted(printed["files"]) == sorted(str(p) for p in out.iterdir())
     for stem in FIGURES:
         for ext in ("png", "pdf"):
             f = out / f"{stem}.{ext}"
@@ -49,9 +55,11 @@ def test_quick_run_writes_every_figure_and_both_claims_files(quick_run):
 
 
 def test_every_claims_row_is_complete_and_its_verdict_follows(quick_run):
-    _, out = quick_run
+    _, out, printed = quick_run
     data = json.loads((out / "claims.json").read_text())
     rows = data["claims"]
+    assert [r["key"] for r in printed["claims"]] == [r["key"] for r in rows]
+    assert [r["verdict"] for r in printed["claims"]] == [r["verdict"] for r in rows]
     keys = {r["key"] for r in rows}
     assert {"eq16_tf", "eq16_tf_fig4", "fig6_ratio_at_umax", "fig7_falls_with_alpha",
             "law1_overshoot", "law1_settling", "law1_residual", "law2_overshoot",
@@ -74,7 +82,7 @@ def test_every_claims_row_is_complete_and_its_verdict_follows(quick_run):
 
 
 def test_changing_a_tolerance_flips_the_verdict(quick_run):
-    _, out = quick_run
+    _, out, _ = quick_run
     row = next(r for r in json.loads((out / "claims.json").read_text())["claims"]
                if r["key"] == "law2_overshoot")
     fields = {k: row[k] for k in Claim.__dataclass_fields__}
