@@ -9,10 +9,10 @@ from collections.abc import Sequence
 
 from slewopt import __version__
 from slewopt._io import FIGURE_FORMATS, check_output_path
-from slewopt.cli import check, compare, mintime, modes, simulate, surfaces, tune
+from slewopt.cli import check, compare, mintime, modes, paper, simulate, surfaces, tune
 from slewopt.problem.errors import ProblemError
 
-COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune)
+COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune, paper)
 
 #: output flags (argparse destinations) checked before any computation: figures, and stems /
 #: folders that take any name

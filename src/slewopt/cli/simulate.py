@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.inputs import PAPER_GAINS, gains_si
-from slewopt.jobs.simulation import simulate
+from slewopt.jobs.simulation import parse_impulses, simulate
 from slewopt.loop.experiment import LAWS
 from slewopt.model import DEFAULT_ELEMENTS
 
-__all__ = ["PAPER_GAINS", "parse_gains", "register", "run"]
+__all__ = ["PAPER_GAINS", "parse_gains", "parse_impulses", "register", "run"]
 
 
 def register(sub) -> None:
@@ -40,6 +40,12 @@ def register(sub) -> None:
                    "sampled stand-in)")
     p.add_argument("--allow-unstable", action="store_true",
                    help="simulate gains outside the Lyapunov-stable region")
+    p.add_argument("--open-loop", action="store_true",
+                   help="no feedback: the law's reference torque alone (law II or exact)")
+    p.add_argument("--no-friction", action="store_true", help="no bearing friction (Eq 23)")
+    p.add_argument("--impulse", action="append", default=[], metavar="T,J",
+                   help="impulsive hub disturbance at T s of J (problem's torque unit * s), "
+                   "e.g. 1.5,10; repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save the histories (PNG, PDF, SVG)")
     p.set_defaults(run=run)
@@ -56,7 +62,8 @@ def run(args) -> int:
                       ideal=args.ideal, seed=args.seed, modes=args.modes,
                       elements=args.elements, duration=args.duration, band=args.band,
                       damping=args.damping, plant=args.plant,
-                      allow_unstable=args.allow_unstable)
+                      allow_unstable=args.allow_unstable, open_loop=args.open_loop,
+                      no_friction=args.no_friction, impulse=args.impulse)
     if args.plot:
         result.plot(args.plot)
     print(dumps(result.to_dict()) if args.json else result.summary())

@@ -22,7 +22,7 @@ from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult, text_table
 
-__all__ = ["PLANTS", "Simulation", "simulate"]
+__all__ = ["PLANTS", "Simulation", "parse_impulses", "simulate"]
 
 PLANTS = ("linear", "nonlinear")
 
@@ -39,11 +39,13 @@ class Simulation(JobResult):
     @property
     def run(self) -> ClosedLoopRun | None:
         """The library's run (``None`` for a loaded result)."""
-        return self.live
+        return None if self.live is None else self.live[0]
 
     def figure(self, file=None):
-        """Angle, rate, torque, root moment, tip deflection and the bearing phase."""
-        return self.live.plot(file)
+        """Angle, rate, torque, root moment, tip deflection and the bearing phase, in the
+        problem's units."""
+        run, units = self.live
+        return run.plot(file, units=units)
 
     def table(self) -> dict[str, np.ndarray]:
         """The histories: time [s], hub angle [rad], rate [rad/s], torque [N m]."""
@@ -55,11 +57,15 @@ class Simulation(JobResult):
         u = d["units"]
         ideal, plant = d["ideal"], d["plant"]
         continuous = "continuous_loop" in d
-        loop = d["continuous_loop"] if continuous else d["sampled_loop"]
+        open_loop = "open_loop" in d
+        loop = d["open_loop" if open_loop else "continuous_loop" if continuous
+                 else "sampled_loop"]
+        n_imp = d["impulses"]
         setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if plant == "nonlinear"
                    else "ideal (exact continuous loop, no friction or noise)") if ideal else (
             f"realistic ({loop['sample_rate_hz']:g} Hz loop, encoder, rate filter, gauges, "
-            f"friction, disturbances, seed {d['seed']})")
+            f"{'friction' if d['friction'] else 'no friction'}, disturbances"
+            f"{f' + {n_imp} impulses' if n_imp else ''}, seed {d['seed']})")
         g = d["gains"]
         lines = [f"{d['problem']}: law {d['law']}, gains {g[0]:g}, {g[1]:g}, {g[2]:g}; "
                  f"{setting}; {plant} plant, rigid + {d['n_flexible']} modes, damping "
@@ -78,7 +84,9 @@ class Simulation(JobResult):
                          f"{d['peak_root_moment']:.1f}"])
             rows.append([f"peak tip deflection [{u['peak_tip_deflection']}]",
                          f"{d['peak_tip_deflection']:.3f}"])
-        if continuous:
+        if open_loop:
+            rows.append(["loop", "open (no feedback)"])
+        elif continuous:
             rows.append(["continuous loop: largest pole real part [1/s]",
                          f"{loop['max_real_part']:.4g}" + ("" if loop["stable"]
                                                            else " UNSTABLE")])
@@ -92,12 +100,27 @@ class Simulation(JobResult):
         return "\n".join([*lines, text_table(["metric", "value"], rows)])
 
 
+def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
+                   ) -> list[tuple[float, float]]:
+    """``--impulse T,J`` values (s, torque unit * s; texts or pairs) -> SI pairs."""
+    out = []
+    k = 1.0 / to_display(1.0, torque_unit)
+    for text in texts:
+        try:
+            t, j = (float(v) for v in (text.split(",") if isinstance(text, str) else text))
+        except (TypeError, ValueError):
+            raise ValueError(f"--impulse = {text!r}: must be two numbers T,J") from None
+        out.append((t, j * k))
+    return out
+
+
 def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              gains: str | Sequence[float] | None = None, alpha: float | None = None,
              umax: float | None = None, ideal: bool = False, seed: int = 0, modes: int = 10,
              elements: int = DEFAULT_ELEMENTS, duration: float | None = None,
              band: float = 0.02, damping: float | None = None, plant: str = "linear",
-             allow_unstable: bool = False) -> Simulation:
+             allow_unstable: bool = False, open_loop: bool = False, no_friction: bool = False,
+             impulse: Sequence[str | Sequence[float]] = ()) -> Simulation:
     """Fly the problem's slew in closed loop (``slewopt simulate``).
 
     Parameters
@@ -135,6 +158,13 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         integrated by CVODES.
     allow_unstable : bool
         Fly gains outside the Lyapunov-stable region.
+    open_loop : bool
+        No feedback: the law's reference torque alone (law II or exact).
+    no_friction : bool
+        No bearing friction (Eq 23).
+    impulse : sequence
+        Impulsive hub disturbances ``T,J`` (a text, or a pair): at ``T`` s, of ``J`` in the
+        problem's torque unit times s.
 
     Returns
     -------
@@ -149,9 +179,12 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         raise ValueError(f"--plant = {plant!r}: must be one of {', '.join(PLANTS)}")
     prob = with_damping(base, damping, ideal=ideal)
     u = prob.units
-    g = gains_si(gains, law, u.torque)
+    g = (0.0, 0.0, 0.0) if open_loop else gains_si(gains, law, u.torque)
     gset = Gains(*g, allow_unstable=allow_unstable)
     u_max = None if umax is None else umax / to_display(1.0, u.torque)
+    impulses = parse_impulses(impulse, u.torque)
+    if plant == "nonlinear" and (impulses or no_friction or open_loop):
+        raise ValueError("--open-loop, --no-friction and --impulse: with --plant linear only")
     if plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
 
@@ -162,11 +195,14 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     else:
         modal = truncate(build_model(prob, elements), modes)
         result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
-                             seed=seed, duration=duration, band_fraction=band)
+                             seed=seed, duration=duration, band_fraction=band,
+                             impulses=impulses, friction=not no_friction, open_loop=open_loop)
     met = result.metrics.member(0)
     cfg = result.config
     continuous = ideal and plant == "linear"  # the nonlinear ideal run is sampled
-    if continuous:
+    if open_loop:
+        loop = {"open_loop": True, "sample_rate_hz": cfg.sample_rate}
+    elif continuous:
         poles = np.linalg.eigvals(closed_loop_matrix(modal, gset))
         flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
         loop = {"continuous": True, "max_real_part": float(np.max(flex.real)) if flex.size
@@ -195,12 +231,14 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
         if np.isfinite(met["peak_tip_deflection"]) else None,
         ("saturation_switches" if continuous else "bearing_events"): result.history.events,
-        ("continuous_loop" if continuous else "sampled_loop"): loop,
+        ("open_loop" if open_loop else "continuous_loop" if continuous
+         else "sampled_loop"): loop,
         "band": band, "damping_ratio": prob.structure.damping_ratio,
+        "friction": not no_friction, "impulses": len(impulses),
         "units": {"peak_torque": u.torque, "residual_energy": u.torque,
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length,
                   "gains": f"{u.torque}/rad, {u.torque}*s/rad, -"},
     }
     h = result.history
     arrays = {"t": h.t, "theta": h.theta[0], "rate": h.rate[0], "torque": h.torque[0]}
-    return Simulation(d, arrays, result)
+    return Simulation(d, arrays, (result, prob.units))
