@@ -63,7 +63,7 @@ class Simulation(JobResult):
         n_imp = d["impulses"]
         setting = ("ideal (2 kHz sampled stand-in, no friction or noise)" if plant == "nonlinear"
                    else "ideal (exact continuous loop, no friction or noise)") if ideal else (
-            f"realistic ({loop['sample_rate_hz']:g} Hz loop, encoder, rate filter, gauges, "
+            f"realistic ({d['sample_rate_hz']:g} Hz loop, encoder, rate filter, gauges, "
             f"{'friction' if d['friction'] else 'no friction'}, disturbances"
             f"{f' + {n_imp} impulses' if n_imp else ''}, seed {d['seed']})")
         g = d["gains"]
@@ -201,7 +201,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     cfg = result.config
     continuous = ideal and plant == "linear"  # the nonlinear ideal run is sampled
     if open_loop:
-        loop = {"open_loop": True, "sample_rate_hz": cfg.sample_rate}
+        loop = {"open_loop": True}
     elif continuous:
         poles = np.linalg.eigvals(closed_loop_matrix(modal, gset))
         flex = poles[np.abs(poles) > 1e-9]  # without g1 the rigid angle is a free integrator
@@ -235,6 +235,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
          else "sampled_loop"): loop,
         "band": band, "damping_ratio": prob.structure.damping_ratio,
         "friction": not no_friction, "impulses": len(impulses),
+        "sample_rate_hz": cfg.sample_rate,
         "units": {"peak_torque": u.torque, "residual_energy": u.torque,
                   "peak_root_moment": u.torque, "peak_tip_deflection": u.length,
                   "gains": f"{u.torque}/rad, {u.torque}*s/rad, -"},
