@@ -86,6 +86,10 @@ class LoopConfig:
         its row or the batch size). False: each member draws its own (Monte Carlo).
     max_events : int
         Bearing phase changes allowed in one substep before the run is declared chattering.
+    member_seeds : tuple of int, optional
+        One noise seed per member (instead of ``seed``): member ``i`` then sees exactly the
+        noise of a one-member run with ``seed = member_seeds[i]``, whatever the batch (Monte
+        Carlo draws that must not depend on how they are chunked). Not with ``common_noise``.
     """
 
     sample_rate: float = 75.0
@@ -98,8 +102,11 @@ class LoopConfig:
     seed: int = 0
     max_events: int = 50
     common_noise: bool = False
+    member_seeds: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.member_seeds is not None and self.common_noise:
+            raise ValueError("member_seeds: not with common_noise (one realization for all)")
         if not self.sample_rate > 0:
             raise ValueError(f"sample_rate = {self.sample_rate!r}: must be > 0")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -220,6 +227,10 @@ def simulate_loop(
     names = pb.output_names
     x = np.broadcast_to(np.asarray(x0, float), (P, n)).copy()
     rng = np.random.default_rng(config.seed)
+    if config.member_seeds is not None and len(config.member_seeds) != P:
+        raise ValueError(f"member_seeds: {len(config.member_seeds)} seeds for {P} members")
+    member_rngs = (None if config.member_seeds is None
+                   else [np.random.default_rng(s) for s in config.member_seeds])
     has_rq = "root_quantity" in names
     i_rq = names.index("root_quantity") if has_rq else None
     friction = pb.friction
@@ -476,7 +487,9 @@ def simulate_loop(
         u = np.clip(u_cmd, -config.u_max, config.u_max)
         if n_rand:
             if k % chunk == 0:
-                rand = rng.standard_normal((min(chunk, K - k), n_rand, P_rand))
+                size = (min(chunk, K - k), n_rand)
+                rand = (rng.standard_normal((*size, P_rand)) if member_rngs is None else
+                        np.stack([g.standard_normal(size) for g in member_rngs], axis=-1))
             rr = rand[k % chunk]
             if n_d:
                 d = config.disturbance_sigma * rr[0]
