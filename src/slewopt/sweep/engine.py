@@ -124,12 +124,12 @@ def run_tasks(tasks: Iterable[Task], on_result: Callable[[Record], None], *,
 
 
 def _run_pool(tasks: list[Task], on_result: Callable[[Record], None], workers: int) -> None:
-    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    with _thread_env(), ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    # the platform's default start method (fork on Linux: the workers inherit the imported
+    # library instead of importing it again)
+    with _thread_env(), ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(run_task, t) for t in tasks]
         try:
             for fut in as_completed(futures):

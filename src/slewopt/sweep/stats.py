@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["QuantileEstimate", "clopper_pearson", "quantile_interval", "wilson"]
+__all__ = ["QuantileEstimate", "clopper_pearson", "order_statistic_ranks", "quantile_interval",
+           "wilson"]
 
 
 def _check(k: int, n: int, level: float) -> None:
@@ -75,30 +76,40 @@ class QuantileEstimate:
     level: float
 
 
-def quantile_interval(x: np.ndarray, q: float, level: float = 0.95) -> QuantileEstimate:
-    """The ``q``-quantile of the sample ``x`` with a distribution-free interval.
+def order_statistic_ranks(n: int, q: float, level: float = 0.95) -> tuple[int, int]:
+    """1-based ranks ``(l, u)`` with ``P(x_(l) <= xi_q <= x_(u)) >= level`` for ``n`` draws of
+    a continuous distribution; ``l = 0`` / ``u = n + 1`` where no order statistic bounds it.
 
-    With ``B ~ Binomial(n, q)`` and order statistics ``x_(1) <= ... <= x_(n)``,
-    ``P(x_(l) <= xi_q < x_(u)) = P(l <= B < u)`` for a continuous distribution; ``l`` and
-    ``u`` are the ``(1 - level) / 2`` and ``(1 + level) / 2`` binomial quantiles (``u`` one
-    more), so the coverage is at least ``level``. Infinite values (a run that never settles)
-    are ordered last, as values larger than any finite one.
+    ``x_(l) <= xi_q`` iff ``B >= l`` and ``x_(u) >= xi_q`` iff ``B <= u - 1``, with
+    ``B ~ Binomial(n, q)`` the draws below the quantile: ``l`` is the smallest rank with
+    ``F(l) >= a`` (so ``P(B < l) < a``), ``u - 1`` the smallest with ``F(u - 1) >= 1 - a``,
+    ``a = (1 - level) / 2``.
     """
     from scipy.stats import binom
 
-    x = np.sort(np.asarray(x, float).ravel())
-    n = x.size
-    if n == 0:
-        raise ValueError("x: an empty sample has no quantile")
+    if not (isinstance(n, int | np.integer) and n >= 1):
+        raise ValueError(f"n = {n!r}: must be an integer >= 1")
     if not 0 < q < 1:
         raise ValueError(f"q = {q!r}: must be in (0, 1)")
     if not 0 < level < 1:
         raise ValueError(f"level = {level!r}: must be in (0, 1)")
     a = (1 - level) / 2
+    return int(binom.ppf(a, n, q)), int(binom.ppf(1 - a, n, q)) + 1
+
+
+def quantile_interval(x: np.ndarray, q: float, level: float = 0.95) -> QuantileEstimate:
+    """The ``q``-quantile of the sample ``x`` with a distribution-free interval.
+
+    The interval is ``[x_(l), x_(u)]`` of :func:`order_statistic_ranks` (coverage at least
+    ``level`` for a continuous distribution); infinite values (a run that never settles) are
+    ordered last, as values larger than any finite one.
+    """
+    x = np.sort(np.asarray(x, float).ravel())
+    n = x.size
+    if n == 0:
+        raise ValueError("x: an empty sample has no quantile")
+    l_, u_ = order_statistic_ranks(n, q, level)
     value = float(x[max(0, math.ceil(q * n) - 1)])
-    # x_(l) <= xi_q  <=>  B >= l, and x_(u) >= xi_q  <=>  B <= u - 1 (1-based order statistics)
-    l_ = int(binom.ppf(a, n, q))            # the smallest l with F(l) >= a, so F(l - 1) < a
-    u_ = int(binom.ppf(1 - a, n, q)) + 1    # F(u - 1) >= 1 - a
     lo = float(x[l_ - 1]) if l_ >= 1 else -math.inf
     hi = float(x[u_ - 1]) if u_ <= n else math.inf
     return QuantileEstimate(float(q), value, lo, hi, float(level))

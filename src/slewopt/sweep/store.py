@@ -56,6 +56,8 @@ class Store:
         else:
             self._write_manifest()
         self.parts.mkdir(parents=True, exist_ok=True)
+        for stale in self.parts.glob(".*"):  # a write cut short by a kill (never a part)
+            stale.unlink(missing_ok=True)
 
     def _write_manifest(self) -> None:
         s = self.spec

@@ -1,0 +1,101 @@
+"""A sweep killed mid-run (SIGKILL of the driver) and resumed gives exactly the table of an
+uninterrupted run; a changed spec in the same folder is refused."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from slewopt.cli.main import main
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+SPEC = """[options]
+law = "II"
+modes = 2
+elements = 4
+duration = 4.0
+[axes]
+"uncertainty.hub_inertia" = [0.2, 0.5]
+[draws]
+count = 4
+seed = 1
+chunk = 1
+"""
+
+
+def sweep(capsys, *argv):
+    code = main(["sweep", *map(str, argv), "--json"])
+    out = capsys.readouterr().out
+    return code, (json.loads(out) if code == 0 else out)
+
+
+def finished(parts):
+    """Part files (a write cut by the kill leaves a hidden temporary file, never a part)."""
+    return {p.name for p in parts.glob("*.parquet") if not p.name.startswith(".")}
+
+
+def table(path):
+    return pd.read_parquet(path).drop(columns=["task_seconds"])
+
+
+def test_killed_and_resumed_equals_uninterrupted(write_spec, tmp_path, capsys):
+    spec = write_spec(SPEC, job="validate")
+    killed, clean = tmp_path / "killed", tmp_path / "clean"
+    env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = subprocess.Popen([sys.executable, "-m", "slewopt.cli.main", "sweep", str(spec),
+                             "--out", str(killed)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    parts = killed / "parts"
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if parts.is_dir() and len(finished(parts)) >= 2:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep finished before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(timeout=60)
+    before = finished(parts)
+    assert 2 <= len(before) < 8
+    code, d = sweep(capsys, spec, "--out", killed)
+    assert code == 0
+    assert (d["tasks"], d["skipped"], d["done"], d["failed"]) == (8, len(before),
+                                                                  8 - len(before), 0)
+    assert before <= finished(parts)  # nothing redone
+    assert not any(p.name.startswith(".") for p in parts.iterdir())  # stale temporaries gone
+    code, d2 = sweep(capsys, spec, "--out", clean)
+    assert code == 0 and d2["done"] == 8
+    a, b = table(d["table"]), table(d2["table"])
+    assert len(a) == 8 and not a.duplicated(["uncertainty.hub_inertia", "draw"]).any()
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    # a third run finds everything complete and computes nothing
+    code, d3 = sweep(capsys, spec, "--out", clean)
+    assert (d3["skipped"], d3["done"]) == (8, 0)
+    # the fractions are stated with their intervals
+    s = d3["statistics"]
+    assert [x["point"]["uncertainty.hub_inertia"] for x in s] == [0.2, 0.5]
+    f = s[0]["fractions"]["all"]
+    assert f["of"] == 4 and f["wilson"][0] <= f["fraction"] <= f["wilson"][1]
+
+
+def test_changed_spec_in_the_same_folder_is_refused(write_spec, tmp_path, capsys):
+    out = tmp_path / "out"
+    a = write_spec('[options]\nmodes = 1\nelements = 2\n[axes]\nhub.inertia = ["4 ozf*in*s^2"]\n',
+                   "a.toml")
+    code, d = sweep(capsys, a, "--out", out, "--max-tasks", "1")
+    assert code == 0 and d["done"] == 1
+    b = write_spec('[options]\nmodes = 1\nelements = 2\n[axes]\nhub.inertia = ["5 ozf*in*s^2"]\n',
+                   "b.toml")
+    code = main(["sweep", str(b), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "results of another spec" in err and "--out" in err
+    with pytest.raises(SystemExit):
+        main(["sweep", str(a)])  # --out is required
