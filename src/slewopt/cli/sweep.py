@@ -36,7 +36,13 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Run the missing tasks, then report on the whole folder."""
-    from tqdm import tqdm
+    try:
+        import pandas  # noqa: F401
+        import pyarrow  # noqa: F401
+        from tqdm import tqdm
+    except ImportError as exc:
+        raise RuntimeError(f"slewopt sweep needs {exc.name}: pip install 'slewopt[sweep]'"
+                           ) from None
 
     from slewopt.sweep.engine import run_tasks
     from slewopt.sweep.report import grid_metrics, plot_sweep, validation_summary

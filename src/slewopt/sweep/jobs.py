@@ -200,7 +200,7 @@ def job_mintime(problem: Problem, opts: dict) -> JobResult:
         "tf_excess_pct": 100 * (res.tf / res.tf_rigid - 1), "tf_torque_shaped_s": tf_shaped,
         "n_switches": len(res.switch_times), "terminal_error": res.terminal_error,
         "certified": bool(res.certified),
-        "f1_hz": float(freqs[1]) if len(freqs) > 1 else math.nan,
+        "f1_hz": float(freqs[0]) if len(freqs) else math.nan,
     }
     reason = "; ".join(res.reasons)
     return JobResult("ok" if res.certified else "uncertified", cols, reason)
