@@ -30,6 +30,9 @@ def register(sub) -> None:
                    help="confidence level of the intervals (default 0.95)")
     p.add_argument("--plot", metavar="FILE", help="save a figure: each main metric over the "
                    "first one or two axes, or its distribution over the draws")
+    p.add_argument("--pivot", metavar="METRIC", default=None,
+                   help="print METRIC (a column of the table) as a matrix over the first two "
+                   "axes (other axes at their first value)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
@@ -58,6 +61,9 @@ def run(args) -> int:
     if args.scheduler is not None and args.backend != "dask":
         raise ValueError("--scheduler: only with --backend dask")
     spec = load_sweep(args.spec)
+    if args.pivot is not None and len(spec.axes) < 2:
+        raise ValueError(f"--pivot {args.pivot}: needs a spec with two axes or more "
+                         f"(it has {len(spec.axes)})")
     store = Store(args.out, spec)
     tasks = spec.tasks(args.max_tasks)
     done_before = store.done_keys()
@@ -103,9 +109,34 @@ def run(args) -> int:
     if stats is not None:
         for s in stats:
             _print_validation(s)
-    else:
+    elif args.pivot is None:
         _print_grid(spec, frame, grid_metrics(spec, frame.columns))
+    if args.pivot is not None:
+        _print_pivot(spec, frame, args.pivot)
     return 0
+
+
+def _print_pivot(spec, frame, metric: str) -> None:
+    if metric not in frame.columns:
+        raise ValueError(f"--pivot {metric}: not a column of the table; columns: "
+                         f"{', '.join(frame.columns)}")
+    a0, a1 = spec.axes[0], spec.axes[1]
+    sel = frame[frame["status"] != "failed"]
+    for a in spec.axes[2:]:
+        sel = sel[sel[a.column] == a.numbers[0]]
+    grid = sel.pivot_table(index=a1.column, columns=a0.column, values=metric, aggfunc="first")
+    flags = sel[sel["status"] == "uncertified"]
+    mark = {(r[a1.column], r[a0.column]) for _, r in flags.iterrows()}
+    print(f"{metric} over {a0.field} [{a0.unit}] (columns) and {a1.field} [{a1.unit}] (rows)"
+          + ("; * uncertified" if mark else ""))
+    rows = []
+    for y in a1.numbers:
+        row = [f"{y:.6g}"]
+        for x in a0.numbers:
+            v = grid.loc[y, x] if (y in grid.index and x in grid.columns) else math.nan
+            row.append(("-" if math.isnan(v) else f"{v:.4g}") + ("*" if (y, x) in mark else ""))
+        rows.append(row)
+    print(table([f"{a1.field}", *(f"{x:.4g}" for x in a0.numbers)], rows))
 
 
 def _num(v) -> str:

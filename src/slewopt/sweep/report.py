@@ -105,7 +105,7 @@ def plot_sweep(spec: SweepSpec, table, path: str) -> None:
     import matplotlib.pyplot as plt
 
     ok = table[table["status"] == "ok"]
-    metrics = grid_metrics(spec, ok.columns)
+    metrics = [c for c in grid_metrics(spec, ok.columns) if ok[c].nunique() > 1]
     if not metrics or ok.empty:
         raise ValueError("--plot: no finished (status ok) rows with a metric to plot")
     n = len(metrics)
