@@ -76,7 +76,7 @@ def main() -> None:
         for n in (1, 2):
             t0 = time.perf_counter()
             clusters[n] = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                                       dashboard_address=":0")
             print(f"LocalCluster of {n} worker(s) started in {time.perf_counter() - t0:.1f} s")
         try:
             for name, s in (("mintime solves", mt), ("validation draws", mc)):

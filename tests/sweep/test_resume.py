@@ -1,5 +1,5 @@
-"""A sweep killed mid-run (SIGKILL of the driver) and resumed gives exactly the table of an
-uninterrupted run; a changed spec in the same folder is refused."""
+"""A sweep killed mid-run (SIGKILL of the driver or of a worker) and resumed gives exactly the
+table of an uninterrupted run; a changed spec in the same folder is refused."""
 
 import json
 import os
@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import psutil
 import pytest
 
 from slewopt.cli.main import main
@@ -44,37 +45,65 @@ def table(path):
     return pd.read_parquet(path).drop(columns=["task_seconds"])
 
 
-def test_killed_and_resumed_equals_uninterrupted(write_spec, tmp_path, capsys):
-    spec = write_spec(SPEC, job="validate")
-    killed, clean = tmp_path / "killed", tmp_path / "clean"
+def start(spec, out, *extra):
     env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    proc = subprocess.Popen([sys.executable, "-m", "slewopt.cli.main", "sweep", str(spec),
-                             "--out", str(killed)], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    parts = killed / "parts"
+    return subprocess.Popen([sys.executable, "-m", "slewopt.cli.main", "sweep", str(spec),
+                             "--out", str(out), *extra], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_parts(proc, parts, n):
     deadline = time.monotonic() + 240
-    try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if parts.is_dir() and len(finished(parts)) >= 2:
-                break
-            time.sleep(0.05)
-        assert proc.poll() is None, "the sweep finished before it could be killed"
-        proc.send_signal(signal.SIGKILL)
-    finally:
-        proc.wait(timeout=60)
-    before = finished(parts)
-    assert 2 <= len(before) < 8
-    code, d = sweep(capsys, spec, "--out", killed)
+    while time.monotonic() < deadline and proc.poll() is None:
+        if parts.is_dir() and len(finished(parts)) >= n:
+            return
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep finished before it could be killed"
+
+
+def resume_and_compare(capsys, spec, out, clean):
+    before = finished(out / "parts")
+    assert 1 <= len(before) < 8
+    code, d = sweep(capsys, spec, "--out", out)
     assert code == 0
     assert (d["tasks"], d["skipped"], d["done"], d["failed"]) == (8, len(before),
                                                                   8 - len(before), 0)
-    assert before <= finished(parts)  # nothing redone
-    assert not any(p.name.startswith(".") for p in parts.iterdir())  # stale temporaries gone
-    code, d2 = sweep(capsys, spec, "--out", clean)
-    assert code == 0 and d2["done"] == 8
-    a, b = table(d["table"]), table(d2["table"])
+    assert before <= finished(out / "parts")  # nothing redone
+    assert not any(p.name.startswith(".") for p in (out / "parts").iterdir())  # no temporaries
+    a, b = table(d["table"]), table(clean)
     assert len(a) == 8 and not a.duplicated(["uncertainty.hub_inertia", "draw"]).any()
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_killed_and_resumed_equals_uninterrupted(write_spec, tmp_path, capsys):
+    spec = write_spec(SPEC, job="validate")
+    killed, clean = tmp_path / "killed", tmp_path / "clean"
+    code, d2 = sweep(capsys, spec, "--out", clean)
+    assert code == 0 and d2["done"] == 8
+    # SIGKILL of the driver
+    proc = start(spec, killed)
+    try:
+        wait_for_parts(proc, killed / "parts", 2)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(timeout=60)
+    resume_and_compare(capsys, spec, killed, d2["table"])
+    # SIGKILL of a worker of the local pool: the driver stops, saying why; a rerun resumes
+    worker = tmp_path / "worker"
+    proc = start(spec, worker, "--backend", "processes", "--workers", "2")
+    try:
+        wait_for_parts(proc, worker / "parts", 1)
+        children = psutil.Process(proc.pid).children()
+        assert children
+        os.kill(children[0].pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1 and "a worker process died" in err
+    if len(finished(worker / "parts")) < 8:
+        resume_and_compare(capsys, spec, worker, d2["table"])
     # a third run finds everything complete and computes nothing
     code, d3 = sweep(capsys, spec, "--out", clean)
     assert (d3["skipped"], d3["done"]) == (8, 0)

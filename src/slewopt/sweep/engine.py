@@ -5,8 +5,9 @@ Every backend calls the same :func:`run_task` on the same task and gets the same
 the driver as they finish (``on_result`` is called in the driver, which writes them), so a
 cluster whose workers do not share the driver's disk works unchanged.
 
-A task never raises: a failure (an invalid grid point, a solver or simulation error) comes back
-as a ``"failed"`` record with its reason. A worker that dies takes its task with it: on a local
+A task never raises: a failure (an invalid grid point, a solver or simulation error, or any other
+exception, with the file and line it came from) comes back as a ``"failed"`` record with its
+reason. A worker that dies takes its task with it: on a local
 pool the pool breaks and the run stops (what finished is kept; rerun to resume); on Dask the
 scheduler retries the task on another worker a few times, then it is recorded as failed.
 """
@@ -19,8 +20,6 @@ import traceback
 from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from typing import Any
-
-import numpy as np
 
 from slewopt.problem.errors import ProblemError
 from slewopt.problem.load import parse_problem
@@ -67,7 +66,7 @@ def run_task(task: Task) -> Record:
             problem, task.options, task.draws)
     except ProblemError as exc:
         return failed_record(task, f"invalid grid point: {exc}", time.perf_counter() - t0)
-    except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    except Exception as exc:  # any failure of the task is its result, recorded with why
         where = traceback.extract_tb(exc.__traceback__)[-1]
         reason = f"{type(exc).__name__}: {exc} ({os.path.basename(where.filename)}:{where.lineno})"
         return failed_record(task, reason, time.perf_counter() - t0)
