@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -71,7 +71,6 @@ class _Opt:
     rule: str = ""
     choices: tuple[str, ...] = ()
     nullable: bool = False
-    extra: dict = field(default_factory=dict)
 
 
 def _elements(default: int) -> _Opt:
