@@ -9,10 +9,10 @@ from collections.abc import Sequence
 
 from slewopt import __version__
 from slewopt._io import FIGURE_FORMATS, check_output_path
-from slewopt.cli import check, compare, mintime, modes, simulate, surfaces, sweep, tune
+from slewopt.cli import check, compare, mintime, modes, paper, simulate, surfaces, sweep, tune
 from slewopt.problem.errors import ProblemError
 
-COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune, sweep)
+COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune, paper, sweep)
 
 #: output flags (argparse destinations) checked before any computation: figures, and stems /
 #: folders that take any name
