@@ -72,6 +72,7 @@ def run(args) -> int:
         print(f"  terminal error {res.terminal_error:.2e} (independent DOP853 re-simulation)")
     for r in res.reasons:
         print(f"  reason: {r}")
-    print(f"  solved in {res.solve_seconds:.2f} s (collocation {res.collocation.transcription}, "
-          f"{res.collocation.n_intervals} intervals, seed: {res.seed})")
+    how = ("costate continuation" if res.collocation is None else
+           f"collocation {res.collocation.transcription}, {res.collocation.n_intervals} intervals")
+    print(f"  solved in {res.solve_seconds:.2f} s ({how}, seed: {res.seed})")
     return 0

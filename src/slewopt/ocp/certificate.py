@@ -16,6 +16,12 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from slewopt.ocp.bangbang import BangBang, _as_system, _expm_grid, state_weights, terminal_error
+from slewopt.ocp.extremal import (
+    costate_from_switches,
+    grid_points,
+    switching_function,
+    switching_zeros,
+)
 
 __all__ = ["Certificate", "certify"]
 
@@ -65,6 +71,15 @@ class Certificate:
         ``H`` there, from the integrated state and costate.
     x_final : ndarray
         Independently integrated ``x(tf)``.
+    argument : str
+        What proves optimality when certified: ``"Pontryagin"`` (an extremal reaching a rest
+        target of a normal system) or ``"rigid-body lower bound"`` (``tf`` equals a proven
+        lower bound and the target is reached).
+    integrator : str
+        The independent propagation: ``"modal closed form"`` (each mode's Duhamel integral in
+        closed form, for a modal ``A``) or ``"DOP853"``.
+    sigma_zeros : ndarray
+        Every zero of ``sigma`` in ``(0, tf)`` (:func:`~slewopt.ocp.extremal.switching_zeros`).
     """
 
     certified: bool
@@ -82,6 +97,98 @@ class Certificate:
     t_hamiltonian: NDArray[np.float64] = field(repr=False)
     hamiltonian: NDArray[np.float64] = field(repr=False)
     x_final: NDArray[np.float64] = field(repr=False)
+    argument: str = "Pontryagin"
+    integrator: str = "DOP853"
+    sigma_zeros: NDArray[np.float64] = field(default_factory=lambda: np.empty(0), repr=False)
+
+
+def modal_structure(A: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                     NDArray[np.float64]] | None:
+    """``(omega, zeta)`` if ``A = [[0, I], [-diag(omega^2), -diag(2 zeta omega)]]`` (a modal
+    model, rigid modes allowed), else ``None``."""
+    n = A.shape[0]
+    if n % 2:
+        return None
+    k = n // 2
+    Kd, Dd = -A[k:, :k], -A[k:, k:]
+    if (np.any(A[:k, :k]) or not np.array_equal(A[:k, k:], np.eye(k))
+            or np.any(Kd - np.diag(np.diag(Kd))) or np.any(Dd - np.diag(np.diag(Dd)))
+            or np.any(np.diag(Kd) < 0)):
+        return None
+    omega = np.sqrt(np.diag(Kd))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(omega > 0, np.diag(Dd) / (2 * omega), 0.0)
+    if np.any((omega == 0) & (np.diag(Dd) != 0)) or np.any(zeta >= 1) or np.any(zeta < 0):
+        return None
+    return omega, zeta
+
+
+def _modal_arc(omega, zeta, beta, q, p, u, s):
+    """Closed-form state of the modes ``q'' + 2 zeta omega q' + omega^2 q = beta u`` after ``s``
+    under constant ``u`` (arrays over modes; ``s`` scalar or a column of times)."""
+    s = np.asarray(s, float)
+    rigid = omega == 0
+    w = np.where(rigid, 1.0, omega)
+    wd = w * np.sqrt(1 - zeta**2)
+    y = np.where(rigid, 0.0, q - beta * u / w**2)
+    e = np.exp(-zeta * w * s)
+    c, sn = np.cos(wd * s), np.sin(wd * s)
+    q_f = e * (y * c + (p + zeta * w * y) / wd * sn) + beta * u / w**2
+    p_f = e * (p * c - (w**2 * y + zeta * w * p) / wd * sn)
+    q_r = q + p * s + 0.5 * beta * u * s**2
+    p_r = p + beta * u * s
+    return np.where(rigid, q_r, q_f), np.where(rigid, p_r, p_f)
+
+
+def _sufficiency_reasons(A, b, xf) -> list[str]:
+    n = A.shape[0]
+    reasons = []
+    scale_ab = max(np.linalg.norm(A, 2), np.linalg.norm(b), np.finfo(float).tiny)
+    pbh = min(
+        np.linalg.svd(np.column_stack([A - mu * np.eye(n), b]), compute_uv=False)[-1]
+        for mu in np.linalg.eigvals(A)
+    ) / scale_ab
+    if pbh <= 1e-12:
+        reasons.append(f"(A, B) is not controllable (PBH test: smallest singular value of "
+                       f"[A - mu I, B] / |A, B| = {pbh:.1e}): the costate is not unique and the "
+                       f"conditions are not sufficient")
+    eq = float(np.linalg.norm(A @ xf)) / (scale_ab * max(float(np.linalg.norm(xf)), 1e-300))
+    if eq > 1e-12:
+        reasons.append(f"the target is not an equilibrium (|A x_f| / |A| |x_f| = {eq:.1e}): "
+                       f"the sufficiency theorem does not apply")
+    return reasons
+
+
+def _costate_in_family(A, b, xf, bang, lam_p, n_grid=4001):
+    """A costate of the affine family ``{sigma(t_i) = 0, H(tf) = 0}`` (rank deficient) whose
+    switching function has the control's sign everywhere on a grid, if one exists: a small
+    linear program maximizing the sign margin ``-u sigma / |t - nearest switch|``."""
+    import scipy.optimize
+
+    rows = [scipy.linalg.expm(A * (bang.tf - t)) @ b for t in bang.switch_times]
+    rows.append(A @ xf + b * bang.arc_values[-1])
+    Nul = scipy.linalg.null_space(np.array(rows))
+    if Nul.shape[1] == 0:
+        return lam_p
+    t = np.linspace(0, bang.tf, n_grid)[1:-1]
+    dist = np.min(np.abs(t[:, None] - np.array([0.0, *bang.switch_times, bang.tf])[None, :]),
+                  axis=1)
+    keep = dist > 1e-6 * bang.tf
+    t, dist = t[keep], dist[keep]
+    V = _expm_grid(A, bang.tf - t[::-1])[::-1] @ b  # v(t) = expm(A (tf - t)) b
+    u = bang.control(t)
+    # -u (lam_p + Nul c) . v >= delta * dist * scale
+    sc = float(np.max(np.abs(V @ lam_p))) or 1.0
+    G = -(u[:, None] * (V @ Nul))
+    h0 = -(u * (V @ lam_p))
+    k = Nul.shape[1]
+    A_ub = np.hstack([-G, (dist / bang.tf * sc)[:, None]])
+    res = scipy.optimize.linprog(np.r_[np.zeros(k), -1.0], A_ub=A_ub, b_ub=h0,
+                                 bounds=[(-1e3 * sc, 1e3 * sc)] * k + [(None, 1.0)],
+                                 method="highs")
+    if res.status != 0 or res.x[-1] <= 0:
+        return None
+    return lam_p + Nul @ res.x[:k]
 
 
 def certify(
@@ -97,41 +204,51 @@ def certify(
     hamiltonian_tol: float = 1e-8,
     sign_tol: float = 1e-9,
     rtol: float = 1e-12,
+    costate: ArrayLike | None = None,
+    lower_bound: float | None = None,
+    integrator: str = "auto",
 ) -> Certificate:
     """Check Pontryagin's necessary conditions for ``bang`` to be the minimum-time control.
 
-    With the switch times known, the final costate ``lambda_f`` (``n`` unknowns) solves the
-    linear system
+    The final costate ``lambda_f`` is ``costate`` if given (e.g. from
+    :func:`~slewopt.ocp.extremal.extremal_min_time`), else the least-squares solution of
 
     * ``sigma(t_i) = lambda_f^T expm(A (tf - t_i)) B = 0`` at every switch,
-    * ``H(tf) = 1 + lambda_f^T (A x_f + B u(tf-)) = 0`` (free final time, autonomous problem,
-      normal multiplier ``lambda_0 = 1``, so ``H = 0`` throughout),
+    * ``H(tf) = 1 + lambda_f^T (A x_f + B u(tf-)) = 0`` (free final time, normal multiplier);
 
-    solved by least squares when not square (its residual and rank are reported). Then, with
-    ``lambda(t) = expm(A^T (tf - t)) lambda_f`` and ``sigma = lambda^T B`` on a uniform grid,
-    the certificate holds when
+    when that system is rank deficient (fewer switches than ``n - 1``: the costate is not
+    unique) a costate of the family whose switching function has the control's sign everywhere
+    is searched for by a small linear program (an extremal needs *one* costate, not a unique
+    one). With ``lambda(t) = expm(A^T (tf - t)) lambda_f`` and ``sigma = lambda^T B``, the
+    certificate holds when
 
+    * the zeros of ``sigma`` in ``(0, tf)`` (every one, found on a grid resolving the fastest
+      mode by cubic Hermite interpolation of ``sigma`` and ``sigma'``, then polished on the
+      exact ``sigma``: pairs closer than the grid spacing included) are exactly the switches:
+      a missing switch pair is an extra pair of zeros, an extra pair is a pair of switches
+      where ``sigma`` does not vanish or changes sign the wrong way;
     * ``u = -u_max sign(sigma)`` on every arc: ``-u sigma`` is nowhere below
-      ``-sign_tol max|sigma|`` on the grid (plus seven direct samples per arc, so arcs shorter
-      than the grid spacing are tested too), and each arc has points where it exceeds
-      ``sign_tol max|sigma|`` (so none is singular); the tolerance only absorbs round-off in
-      the immediate neighbourhood of the switches, where ``sigma`` passes through 0;
+      ``-sign_tol max|sigma|`` on the grid plus seven direct samples per arc, and positive
+      somewhere on each arc (a singular arc, ``sigma = 0`` on an interval, cannot occur for a
+      controllable system: ``sigma`` is analytic and not identically zero);
     * ``sigma`` vanishes at the switches, ``max|sigma(t_i)| / max|sigma| <= switching_tol``;
-    * ``H = 0`` along the trajectory, ``max|H| <= hamiltonian_tol`` over the steps of an
-      independent integrator (:func:`scipy.integrate.solve_ivp`, DOP853, ``rtol``, restarted
-      at each switch) of the state and, alongside, the costate from
-      ``lambda(0) = expm(A^T tf) lambda_f``;
-    * the terminal state from that integrator meets the target, relative error
-      (:func:`terminal_error`) ``<= terminal_tol``.
+    * ``H = 0`` along the trajectory, ``max|H| <= hamiltonian_tol`` at the arcs' ends and
+      midpoints, with ``x`` from the independent propagation;
+    * the terminal state from an independent propagation meets the target, relative error
+      (:func:`terminal_error`) ``<= terminal_tol``: for a modal ``A`` (:func:`modal_structure`)
+      each mode's response in closed form, otherwise :func:`scipy.integrate.solve_ivp`
+      (DOP853, ``rtol``, restarted at each switch).
 
     Sufficiency: for the linear time-optimal problem ``x' = A x + B u``, ``|u| <= u_max``, with
     ``(A, B)`` controllable (single input, so the system is *normal*) and a target that is an
-    equilibrium (a rest state, ``A x_f = 0``, so that ``x - x_f`` obeys the same equation with
-    the origin as target), these conditions are also sufficient: an extremal control that
-    reaches the target is the unique time-optimal control (Pontryagin et al. 1962, Ch. III;
-    Lee & Markus 1967, Ch. 2). Both assumptions are checked (controllability by the
-    Popov-Belevitch-Hautus test), and a failure is a reason; a certified result is therefore
-    the true minimum time, not just a candidate.
+    equilibrium (``A x_f = 0``), an extremal control that reaches the target is the unique
+    time-optimal control (Pontryagin et al. 1962, Ch. III; Lee & Markus 1967, Ch. 2). Both
+    assumptions are checked (controllability by the Popov-Belevitch-Hautus test).
+
+    A second argument applies when ``lower_bound`` (a proven lower bound of the minimum time,
+    e.g. the rigid-body time: the rigid mode alone needs it) is given: a control that reaches
+    the target at ``tf <= lower_bound (1 + 1e-12)`` is optimal by that bound, whatever its
+    costate (``argument = "rigid-body lower bound"``).
 
     Parameters
     ----------
@@ -142,12 +259,18 @@ def certify(
     bang : BangBang
         The candidate control.
     n_grid : int, optional
-        Points of the uniform grid on ``[0, tf]``.
+        Least number of points of the uniform grid on ``[0, tf]`` (more when the fastest mode
+        needs them: 32 per period).
     terminal_tol, switching_tol, hamiltonian_tol, sign_tol : float, optional
         Acceptance thresholds (see above).
     rtol : float, optional
-        Relative tolerance of the independent integrator (the absolute tolerances are
-        ``rtol / 100`` times the state scales ``1 / w`` of :func:`state_weights`).
+        Relative tolerance of DOP853 when it is used.
+    costate : array_like, optional
+        A final costate to check instead of reconstructing one.
+    lower_bound : float, optional
+        A proven lower bound of the minimum time [s].
+    integrator : {"auto", "modal", "dop853"}
+        Independent propagation (``"auto"``: closed form when ``A`` is modal).
 
     Returns
     -------
@@ -156,67 +279,68 @@ def certify(
     A, b = _as_system(A, B)
     x0 = np.asarray(x0, float)
     xf = np.asarray(xf, float)
+    if integrator not in ("auto", "modal", "dop853"):
+        raise ValueError(f"integrator = {integrator!r}: must be 'auto', 'modal' or 'dop853'")
     n = A.shape[0]
     tf = bang.tf
     ts = np.asarray(bang.switch_times)
     u_arc = bang.arc_values
-    reasons: list[str] = []
+    reasons = _sufficiency_reasons(A, b, xf)
+    costate_reasons: list[str] = []
 
-    # Assumptions of the sufficiency theorem.
-    scale_ab = max(np.linalg.norm(A, 2), np.linalg.norm(b), np.finfo(float).tiny)
-    pbh = min(
-        np.linalg.svd(np.column_stack([A - mu * np.eye(n), b]), compute_uv=False)[-1]
-        for mu in np.linalg.eigvals(A)
-    ) / scale_ab
-    if pbh <= 1e-12:
-        reasons.append(f"(A, B) is not controllable (PBH test: smallest singular value of "
-                       f"[A - mu I, B] / |A, B| = {pbh:.1e}): the costate is not unique and the "
-                       f"conditions are not sufficient")
-    eq = float(np.linalg.norm(A @ xf)) / (scale_ab * max(float(np.linalg.norm(xf)), 1e-300))
-    if eq > 1e-12:
-        reasons.append(f"the target is not an equilibrium (|A x_f| / |A| |x_f| = {eq:.1e}): "
-                       f"the sufficiency theorem does not apply")
+    # Costate at tf.
+    lam_ls, rank, costate_residual = costate_from_switches(A, b, xf, bang)
+    if costate is not None:
+        lam_f = np.asarray(costate, float)
+    elif rank < n:
+        lam_f = _costate_in_family(A, b, xf, bang, lam_ls)
+        if lam_f is None:
+            lam_f = lam_ls
+            costate_reasons.append(
+                f"the costate is not unique: {ts.size + 1} conditions of rank {rank} for {n} "
+                f"unknowns (too few switches for the state dimension), and no costate of the "
+                f"family gives sigma the control's sign everywhere")
+    else:
+        lam_f = lam_ls
 
-    # Costate at tf. expm(A (tf - t_i)) as products of the arcs' exponentials, each the 8th
-    # power of the eighth-arc map that also samples sigma inside the arc below.
+    # Switching function on a grid resolving the fastest mode, and all its zeros.
+    m = max(n_grid - 1, grid_points(A, tf))
+    t, sigma, _ = switching_function(A, b, lam_f, tf, m)
+    _, zeros, _ = switching_zeros(A, b, lam_f, tf, m)
     eighth = [scipy.linalg.expm(A * ((c - a) / 8)) for a, c, _ in bang.segments()]
     rows: list[NDArray[np.float64]] = [np.empty(0)] * ts.size
     P = np.eye(n)
     for i in range(ts.size, 0, -1):
         P = P @ np.linalg.matrix_power(eighth[i], 8)
         rows[i - 1] = P @ b
-    rows.append(A @ xf + b * u_arc[-1])
-    Mat = np.array(rows)
-    rhs = np.zeros(len(rows))
-    rhs[-1] = -1.0
-    lam_f, *_ = np.linalg.lstsq(Mat, rhs, rcond=None)
-    rank = int(np.linalg.matrix_rank(Mat))
-    costate_residual = float(np.linalg.norm(Mat @ lam_f - rhs))
-    if rank < n:
-        reasons.append(f"the costate is not unique: {Mat.shape[0]} conditions of rank {rank} "
-                       f"for {n} unknowns (too few switches for the state dimension)")
-
-    # Switching function on the grid.
-    t = np.linspace(0.0, tf, n_grid)
-    E = _expm_grid(A, tf - t[::-1])[::-1]  # E[j] = expm(A (tf - t_j))
-    sigma = E @ b @ lam_f
-    lam_t = np.einsum("jik,i->jk", E, lam_f)  # lambda(t_j) = E_j^T lambda_f
-    sig_sw = np.array([lam_f @ r for r in rows[:-1]])
+    sig_sw = np.array([lam_f @ r for r in rows])
     smax = max(float(np.max(np.abs(sigma))), float(np.max(np.abs(sig_sw), initial=0.0)))
     if smax == 0:
         smax = 1.0
-        reasons.append("the switching function vanishes identically")
+        costate_reasons.append("the switching function vanishes identically")
     max_sw = float(np.max(np.abs(sig_sw), initial=0.0) / smax)
     if max_sw > switching_tol:
         i = int(np.argmax(np.abs(sig_sw)))
-        reasons.append(f"sigma does not vanish at the switches: |sigma(t_{i + 1})| / max|sigma| "
-                       f"= {max_sw:.3e} > {switching_tol:.1e} (the costate cannot make all "
-                       f"{ts.size} switches and H = 0 hold)")
+        costate_reasons.append(
+            f"sigma does not vanish at the switches: |sigma(t_{i + 1})| / max|sigma| = "
+            f"{max_sw:.3e} > {switching_tol:.1e} (the costate cannot make all {ts.size} "
+            f"switches and H = 0 hold)")
+    tol_t = 1e-9 * tf
+    unmatched_z = [z for z in zeros if ts.size == 0 or np.min(np.abs(ts - z)) > tol_t]
+    unmatched_s = [s for s in ts if zeros.size == 0 or np.min(np.abs(zeros - s)) > tol_t]
+    if unmatched_z or unmatched_s:
+        msg = (f"the zeros of sigma are not the switches: sigma has {zeros.size} zeros in "
+               f"(0, tf) for {ts.size} switches")
+        if unmatched_z:
+            msg += (f"; zeros without a switch at {', '.join(f'{z:.9g}' for z in unmatched_z[:6])}"
+                    f" s (a missing switch pair)")
+        if unmatched_s:
+            msg += (f"; switches where sigma does not change sign at "
+                    f"{', '.join(f'{z:.9g}' for z in unmatched_s[:6])} s (an extra switch pair)")
+        costate_reasons.append(msg)
 
-    # Sign condition: -u sigma > 0 inside each arc (grid points plus a few direct samples, so
-    # that arcs shorter than the grid spacing are tested too).
-    u_grid = bang.control(t)
-    s = -u_grid * sigma / (bang.u_max * smax)
+    # Sign condition on every arc (grid points plus direct samples).
+    s = -bang.control(t) * sigma / (bang.u_max * smax)
     sign_ok = True
     margin = np.inf
     edges = bang.breakpoints
@@ -225,10 +349,9 @@ def certify(
         inside = (t > a) & (t < c)
         extra = c - (c - a) * np.arange(1, 8) / 8
         v = rows[j] if j < ts.size else b  # expm(A (tf - c)) B
-        step_map = eighth[j]
         s_extra = np.empty(extra.size)
         for k in range(extra.size):
-            v = step_map @ v
+            v = eighth[j] @ v
             s_extra[k] = -u_arc[j] * float(lam_f @ v) / (bang.u_max * smax)
         t_arc = np.concatenate([t[inside], extra])
         s_arc = np.concatenate([s[inside], s_extra])
@@ -236,57 +359,85 @@ def certify(
         margin = min(margin, float(s_arc[k]))
         if s_arc[k] < -sign_tol:
             sign_ok = False
-            reasons.append(
+            costate_reasons.append(
                 f"wrong switching sign on arc {j + 1} ({a:.6g} s to {c:.6g} s, u = "
                 f"{u_arc[j]:+.4g}): -u sigma / (u_max max|sigma|) = {s_arc[k]:.3e} at t = "
-                f"{t_arc[k]:.6g} s: u != -u_max sign(sigma) there"
-            )
-        elif np.max(s_arc) <= sign_tol:
+                f"{t_arc[k]:.6g} s: u != -u_max sign(sigma) there")
+        elif np.max(s_arc) <= 0:
             sign_ok = False
-            reasons.append(
-                f"sigma vanishes on arc {j + 1} ({a:.6g} s to {c:.6g} s): max -u sigma / "
-                f"(u_max max|sigma|) = {np.max(s_arc):.3e} <= {sign_tol:.1e} (singular arc?)"
-            )
+            costate_reasons.append(
+                f"sigma vanishes on arc {j + 1} ({a:.6g} s to {c:.6g} s): max -u sigma = "
+                f"{np.max(s_arc):.3e} (a singular arc, impossible for a controllable system)")
 
-    # Independent integration of the state and the costate together, restarted at each
-    # switch; lambda starts from lambda(0) = expm(A^T tf) lambda_f.
+    # Independent propagation of the state.
     w = state_weights(x0, xf, tf)
-    lam_scale = max(float(np.max(np.abs(lam_t))), np.finfo(float).tiny)
-    atol = np.concatenate([1e-2 * rtol / w, np.full(n, 1e-2 * rtol * lam_scale)])
-    y = np.concatenate([x0, lam_t[0]])
-    A2 = scipy.linalg.block_diag(A, -A.T)
+    modal = modal_structure(A) if integrator != "dop853" else None
+    if integrator == "modal" and modal is None:
+        raise ValueError("integrator = 'modal': A is not a modal matrix [[0, I], [-W^2, -D]]")
     t_h: list[NDArray[np.float64]] = []
-    H_parts: list[NDArray[np.float64]] = []
-    for j, (a, c, u) in enumerate(bang.segments()):
-        bu = np.concatenate([b * u, np.zeros(n)])
-        sol = scipy.integrate.solve_ivp(
-            lambda _t, y, bu=bu: A2 @ y + bu, (a, c), y, method="DOP853", rtol=rtol, atol=atol,
-        )
-        if not sol.success:
-            reasons.append(f"independent integration failed on arc {j + 1}: {sol.message}")
-            break
-        y = sol.y[:, -1]
-        xs, ls = sol.y[:n], sol.y[n:]
-        t_h.append(sol.t)
-        H_parts.append(1.0 + np.einsum("ij,ij->j", ls, A @ xs + b[:, None] * u))
-    x_final = y[:n]
+    x_h: list[NDArray[np.float64]] = []
+    u_h: list[NDArray[np.float64]] = []
+    if modal is not None:
+        used = "modal closed form"
+        omega, zeta = modal
+        k2 = n // 2
+        beta = b[k2:]
+        if np.any(b[:k2]):
+            raise ValueError("a modal A needs the input on the velocity rows only")
+        q, p = x0[:k2].copy(), x0[k2:].copy()
+        for a, c, u in bang.segments():
+            sub = np.array([0.0, 0.5, 1.0]) * (c - a)
+            qq, pp = _modal_arc(omega, zeta, beta, q, p, u, sub[:, None])
+            t_h.append(a + sub)
+            x_h.append(np.hstack([qq, pp]))
+            u_h.append(np.full(3, u))
+            q, p = qq[-1], pp[-1]
+        x_final = np.concatenate([q, p])
+    else:
+        used = "DOP853"
+        atol = 1e-2 * rtol / w
+        y = x0.copy()
+        for j, (a, c, u) in enumerate(bang.segments()):
+            sol = scipy.integrate.solve_ivp(lambda _t, y, u=u: A @ y + b * u, (a, c), y,
+                                            method="DOP853", rtol=rtol, atol=atol,
+                                            t_eval=[a, 0.5 * (a + c), c])
+            if not sol.success:
+                reasons.append(f"independent integration failed on arc {j + 1}: {sol.message}")
+                break
+            y = sol.y[:, -1]
+            t_h.append(sol.t)
+            x_h.append(sol.y.T)
+            u_h.append(np.full(sol.t.size, u))
+        x_final = y
     term = terminal_error(x_final, x0, xf, tf)
     if not term <= terminal_tol:
         reasons.append(f"the target is missed: relative terminal error {term:.3e} > "
-                       f"{terminal_tol:.1e} (independent DOP853 integration)")
+                       f"{terminal_tol:.1e} (independent {used} propagation)")
 
-    # Hamiltonian along the integrated trajectory (the integrator's own steps).
+    # Hamiltonian H = 1 + lambda^T (A x + B u) at the arcs' ends and midpoints.
     t_ham = np.concatenate(t_h) if t_h else np.empty(0)
-    H = np.concatenate(H_parts) if H_parts else np.empty(0)
+    xs = np.vstack(x_h) if x_h else np.empty((0, n))
+    us = np.concatenate(u_h) if u_h else np.empty(0)
+    lam_pts = np.array([scipy.linalg.expm(A.T * (tf - tt)) @ lam_f for tt in t_ham])
+    H = 1.0 + np.einsum("ij,ij->i", lam_pts, xs @ A.T + us[:, None] * b) if t_ham.size else t_ham
     h_res = float(np.max(np.abs(H), initial=0.0))
     if not h_res <= hamiltonian_tol:
-        reasons.append(f"H = 1 + lambda^T (A x + B u) is not 0 along the trajectory: max|H| = "
-                       f"{h_res:.3e} > {hamiltonian_tol:.1e}")
+        costate_reasons.append(f"H = 1 + lambda^T (A x + B u) is not 0 along the trajectory: "
+                               f"max|H| = {h_res:.3e} > {hamiltonian_tol:.1e}")
 
+    argument = "Pontryagin"
+    bound_ok = (lower_bound is not None and tf <= lower_bound * (1 + 1e-12)
+                and term <= terminal_tol)
+    if bound_ok:
+        argument = "rigid-body lower bound"
+        reasons = [r for r in reasons  # the bound needs neither controllability nor sufficiency
+                   if "not controllable" not in r and "not an equilibrium" not in r]
+    else:
+        reasons += costate_reasons
     return Certificate(
         certified=not reasons, reasons=tuple(reasons), terminal_error=term,
         max_switching_residual=max_sw, sign_ok=sign_ok, sign_margin=float(margin),
         hamiltonian_residual=h_res, costate_final=lam_f, costate_residual=costate_residual,
         costate_rank=rank, t=t, sigma=sigma, t_hamiltonian=t_ham, hamiltonian=H,
-        x_final=x_final,
+        x_final=x_final, argument=argument, integrator=used, sigma_zeros=zeros,
     )

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slewopt.ocp.bangbang import _arc_map, _as_system, _expm_grid, state_weights
 
-__all__ = ["GridMinTime", "lp_min_time"]
+__all__ = ["GridMinTime", "lp_costate", "lp_min_time"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -218,3 +218,18 @@ def lp_min_time(
         t=np.linspace(0.0, tf_hi, n_steps + 1), u=u, first_sign=first,
         switch_guess=switches, n_lp=len(evals),
     )
+
+
+def lp_costate(A: ArrayLike, B: ArrayLike, x0: ArrayLike, xf: ArrayLike, u_max: float,
+               tf: float, n_steps: int = 2000) -> tuple[float, NDArray[np.float64]]:
+    """One fixed-grid linear program at ``tf``: the reachable fraction and a costate guess.
+
+    Returns ``(s, lambda_f)``: the largest fraction ``s`` of the transfer the grid reaches in
+    ``tf`` and the dual direction as a final costate in the convention of
+    :mod:`slewopt.ocp.extremal` (``u = -u_max sign(lambda_f^T expm(A (tf - t)) B)``), a seed
+    for :func:`~slewopt.ocp.extremal.extremal_min_time` that assumes no switch structure.
+    """
+    A, b = _as_system(A, B)
+    s, _, y = _max_reach(A, b, np.asarray(x0, float), np.asarray(xf, float), u_max, tf,
+                         n_steps)
+    return s, -y

@@ -19,7 +19,14 @@ from slewopt.ocp.switching import RefinementInfo
 from slewopt.references.profile import Profile, Segment
 from slewopt.references.response import open_loop_response
 
-__all__ = ["MinTimeProfile", "MinTimeResult"]
+__all__ = ["MinTimeProfile", "MinTimeResult", "model_kind"]
+
+
+def model_kind(modal: ModalModel) -> str:
+    """``"exact"`` (characteristic-equation modes), ``"fe"`` (finite elements) or ``"lumped"``."""
+    if "exact_modes" in modal.model.info:
+        return "exact"
+    return "lumped" if modal.model.kind == "lumped" else "fe"
 
 
 @dataclass(frozen=True)
@@ -98,8 +105,9 @@ class MinTimeResult:
         results, the collocation points otherwise).
     costate, sigma : ndarray or None
         Costates and switching function on ``t`` (certified pipeline only).
-    collocation : CollocationSolution
-        The direct-collocation solution the pipeline started from.
+    collocation : CollocationSolution or None
+        The direct-collocation solution the pipeline started from (``None`` when the costate
+        continuation answered without one).
     refinement : RefinementInfo or None
         Newton refinement statistics.
     certificate : Certificate or None
@@ -126,7 +134,7 @@ class MinTimeResult:
     u: np.ndarray
     costate: np.ndarray | None
     sigma: np.ndarray | None
-    collocation: CollocationSolution
+    collocation: CollocationSolution | None
     refinement: RefinementInfo | None
     certificate: Certificate | None
     seed: str
@@ -190,23 +198,27 @@ class MinTimeResult:
         """The JSON summary (SI units)."""
         col = self.collocation
         return {
+            "model": None if self.modal is None else model_kind(self.modal),
+            "n_switches": len(self.switch_times),
             "tf": self.tf, "tf_rigid": self.tf_rigid, "switch_times": list(self.switch_times),
             "first_sign": self.first_sign, "u_max": self.u_max,
             "terminal_error": None if math.isnan(self.terminal_error) else self.terminal_error,
             "certified": self.certified, "reasons": list(self.reasons),
             "solve_seconds": self.solve_seconds,
             "n_flexible": None if self.modal is None else self.modal.n_modes - 1,
-            "collocation": {"transcription": col.transcription, "tf": col.tf,
-                            "n_intervals": col.n_intervals, "status": col.stats.status,
-                            "iterations": col.stats.iterations,
-                            "solve_seconds": col.stats.solve_seconds},
+            "collocation": None if col is None else {
+                "transcription": col.transcription, "tf": col.tf,
+                "n_intervals": col.n_intervals, "status": col.stats.status,
+                "iterations": col.stats.iterations, "solve_seconds": col.stats.solve_seconds},
             "refinement": None if self.refinement is None else {
                 "residual": self.refinement.residual, "iterations": self.refinement.iterations,
                 "converged": self.refinement.converged},
             "certificate": None if self.certificate is None else {
                 "max_switching_residual": self.certificate.max_switching_residual,
                 "hamiltonian_residual": self.certificate.hamiltonian_residual,
-                "sign_ok": self.certificate.sign_ok},
+                "sign_ok": self.certificate.sign_ok,
+                "argument": self.certificate.argument,
+                "integrator": self.certificate.integrator},
             "seed": self.seed, "tried": list(self.tried), "options": self.options,
         }
 

@@ -1,4 +1,12 @@
-"""The minimum-time pipeline: collocation, switching structure, exact switch times, certificate.
+"""The minimum-time pipeline: costate continuation, exact switch times, certificate.
+
+0. For a bang-bang problem (no torque-rate limit, no path bounds) the costate comes first
+   (:func:`~slewopt.ocp.extremal.extremal_min_time`): a continuation in the number of modes,
+   rigid body first (closed form), each truncation seeded with the previous one's costate
+   padded with zeros for the new mode. The switch structure is never assumed: switches are
+   the zeros of the switching function, pairs appear and merge as the costate moves. The
+   answer is certified (:func:`~slewopt.ocp.certificate.certify`, with the rigid-body time as
+   a lower bound for degenerate cases). Only if this fails does the pipeline fall back to:
 
 1. A direct collocation (any :class:`~slewopt.ocp.transcription.Transcription`) of the
    free-final-time problem gives a first solution and, from its defect multipliers, costates.
@@ -22,17 +30,20 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
+from threadpoolctl import threadpool_limits
 
 from slewopt.model.modal import ModalModel
 from slewopt.ocp.certificate import certify
+from slewopt.ocp.bangbang import BangBang
 from slewopt.ocp.collocation import HermiteSimpson, Radau, Trapezoidal
+from slewopt.ocp.extremal import CostateShootingError, costate_from_switches, extremal_min_time
 from slewopt.ocp.gridlp import lp_min_time
 from slewopt.ocp.nlp import Transcription
-from slewopt.ocp.problem import Dynamics, MinTimeOCP
+from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
 
-__all__ = ["TRANSCRIPTIONS", "solve_min_time", "switching_structure"]
+__all__ = ["TRANSCRIPTIONS", "modal_continuation", "solve_min_time", "switching_structure"]
 
 
 def _zeros(t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
@@ -82,6 +93,60 @@ def _default_mesh(modal: ModalModel, tf_guess: float) -> int:
     return int(np.clip(np.ceil(w * tf_guess / 6.0), 40, 400))
 
 
+def _modal_indices(n_modes: int, k: int) -> np.ndarray:
+    """State indices of the first ``k`` modes of a modal state ``(eta, eta')``."""
+    return np.concatenate([np.arange(k), n_modes + np.arange(k)])
+
+
+def modal_continuation(
+    modal: ModalModel,
+    start: float,
+    angle: float,
+    u_max: float,
+    *,
+    progress: Callable[[str], None] | None = None,
+):
+    """Minimum-time extremals of the truncations with 0, 1, ..., all flexible modes of ``modal``.
+
+    The rigid body's costate is the closed form (one switch at ``tf / 2``); each truncation
+    starts from the previous one's costate padded with zeros for its new mode and the previous
+    ``tf`` (:func:`~slewopt.ocp.extremal.extremal_min_time`).
+
+    Returns
+    -------
+    list of (BangBang, ndarray, ExtremalInfo or None)
+        One entry per truncation, rigid body first (its info is ``None``).
+
+    Raises
+    ------
+    CostateShootingError
+        If a truncation does not converge (the message names it).
+    """
+    say = progress or (lambda _msg: None)
+    k_all = modal.n_modes
+    A_all, b_all = np.asarray(modal.A), np.asarray(modal.B[:, 0])
+    x0_all, xf_all = modal.rest_state(start), modal.rest_state(start + angle)
+    J = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
+    tf = 2.0 * np.sqrt(J * abs(angle) / u_max)
+    idx = _modal_indices(k_all, 1)
+    bang = BangBang(u_max, 1 if angle > 0 else -1, (tf / 2,), tf)
+    lam, _, _ = costate_from_switches(A_all[np.ix_(idx, idx)], b_all[idx], xf_all[idx], bang)
+    out = [(bang, lam, None)]
+    for k in range(2, k_all + 1):
+        idx = _modal_indices(k_all, k)
+        A, b, x0, xf = A_all[np.ix_(idx, idx)], b_all[idx], x0_all[idx], xf_all[idx]
+        guess = np.zeros(2 * k)
+        guess[: k - 1], guess[k: 2 * k - 1] = lam[: k - 1], lam[k - 1:]
+        try:
+            bang, lam, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf)
+        except CostateShootingError as exc:
+            raise CostateShootingError(f"{k - 1} flexible modes: {exc}") from None
+        say(f"costate continuation: {k - 1} flexible modes, tf = {bang.tf:.12f} s, "
+            f"{bang.n_switches} switches ({info.inner_iterations} Newton steps)")
+        out.append((bang, lam, info))
+    return out
+
+
 def solve_min_time(
     modal: ModalModel,
     start: float,
@@ -94,6 +159,7 @@ def solve_min_time(
     path_bounds: dict[str, float] | None = None,
     tf_max: float = np.inf,
     progress: Callable[[str], None] | None = None,
+    method: str = "auto",
 ) -> MinTimeResult:
     """Minimum-time rest-to-rest slew of a linear modal plant.
 
@@ -117,6 +183,11 @@ def solve_min_time(
         Upper bound on the final time.
     progress : callable, optional
         Receives one line per stage (e.g. ``print`` to stderr).
+    method : {"auto", "costate", "collocation"}
+        ``"auto"``: the costate continuation for bang-bang problems, falling back to the
+        collocation pipeline if it fails; ``"costate"``: the continuation only;
+        ``"collocation"``: the collocation pipeline only (always for rate limits and path
+        bounds).
 
     Returns
     -------
@@ -127,6 +198,63 @@ def solve_min_time(
     OCPSolveError
         If the collocation problem cannot be solved (infeasible bounds, solver failure).
     """
+    if method not in ("auto", "costate", "collocation"):
+        raise ValueError(f"method = {method!r}: must be 'auto', 'costate' or 'collocation'")
+    with threadpool_limits(1):  # small dense matrices: threads only cost here
+        t_start = time.perf_counter()
+        tried: list[str] = []
+        bang_bang = rate_limit is None and not path_bounds
+        if bang_bang and method != "collocation":
+            res = _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
+                                 final=method == "costate")
+            if res is not None:
+                return res
+        return _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
+                                  path_bounds, tf_max, progress, t_start, tried)
+
+
+def _tf_rigid(modal: ModalModel, angle: float, u_max: float) -> float:
+    J = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
+    return 2.0 * np.sqrt(J * abs(angle) / u_max)
+
+
+def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried, *, final):
+    """The costate continuation and its certificate; ``None`` (with ``tried`` filled) when it
+    fails and a fallback may follow (``final`` returns the failure instead)."""
+    say = progress or (lambda _msg: None)
+    x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
+    A, B = np.asarray(modal.A), np.asarray(modal.B[:, 0])
+    tf_rigid = _tf_rigid(modal, angle, u_max)
+    options = {"method": "costate continuation", "transcription": None, "mesh": None,
+               "rate_limit": None, "path_bounds": {}}
+    common = dict(modal=modal, start=start, angle=angle, u_max=u_max, tf_rigid=tf_rigid,
+                  collocation=None, options=options)
+    say(f"costate continuation: rigid body to {modal.n_modes - 1} flexible modes")
+    try:
+        steps = modal_continuation(modal, start, angle, u_max, progress=say)
+    except (CostateShootingError, ValueError, np.linalg.LinAlgError) as exc:
+        tried.append(f"costate continuation: {exc}")
+        if not final:
+            return None
+        raise OCPSolveError(f"costate continuation failed: {exc}") from None
+    bang, lam, info = steps[-1]
+    if bang.tf > tf_max:
+        tried.append(f"costate continuation: tf = {bang.tf:.9g} s > tf_max = {tf_max:.9g} s")
+        return None
+    say(f"certifying: tf = {bang.tf:.12f} s, {bang.n_switches} switches")
+    cert = certify(A, B, x0, xf, bang, costate=lam, lower_bound=tf_rigid)
+    if not cert.certified:
+        tried.append(f"costate continuation: not certified ({'; '.join(cert.reasons)})")
+        if not final:
+            return None
+    return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info, certificate=cert,
+                                        seed="costate continuation", tried=tuple(tried),
+                                        seconds=time.perf_counter() - t_start)
+
+
+def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
+                       path_bounds, tf_max, progress, t_start, tried):
+    """The collocation pipeline (steps 1-3 of the module's description)."""
     say = progress or (lambda _msg: None)
     transcription = transcription or Trapezoidal()
     x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
@@ -136,7 +264,6 @@ def solve_min_time(
     ocp = MinTimeOCP(Dynamics.from_model(modal), x0, xf, u_max, tf_min=1e-3 * tf_rigid,
                      tf_max=tf_max, rate_limit=rate_limit, path_bounds=path_bounds or {})
     n_int = mesh or _default_mesh(modal, tf_rigid)
-    t_start = time.perf_counter()
     say(f"collocation: {type(transcription).__name__}, {n_int} intervals, "
         f"{modal.n_modes - 1} flexible modes")
     col = transcription.transcribe(ocp, n_int)
@@ -145,6 +272,7 @@ def solve_min_time(
         f"{col.stats.iterations} iterations, {t_col:.2f} s)")
     common = dict(modal=modal, start=start, angle=angle, u_max=u_max, tf_rigid=tf_rigid,
                   collocation=col, options={
+                      "method": "collocation",
                       "transcription": type(transcription).__name__, "mesh": n_int,
                       "rate_limit": rate_limit, "path_bounds": dict(path_bounds or {})})
     if rate_limit is not None or path_bounds:
@@ -164,7 +292,6 @@ def solve_min_time(
 
     for steps in (2000, 4000):
         candidates.append((f"fixed-grid LP ({steps} steps)", lambda s=steps: lp_seed(s)))
-    tried: list[str] = []
     best = None
     for label, make in candidates:
         try:
@@ -180,7 +307,7 @@ def solve_min_time(
             tried.append(f"{label}: refinement failed ({exc})")
             continue
         say(f"certifying: tf = {bang.tf:.12f} s, {bang.n_switches} switches")
-        cert = certify(A, B, x0, xf, bang)
+        cert = certify(A, B, x0, xf, bang, lower_bound=tf_rigid)
         if cert.certified:
             return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info,
                                                 certificate=cert, seed=label, tried=tuple(tried),

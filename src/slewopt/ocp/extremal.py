@@ -1,0 +1,494 @@
+"""Time-optimal bang-bang controls found from the costate: the switch structure is never assumed.
+
+For ``x' = A x + b u``, ``|u| <= u_max``, a final costate ``lambda_f`` defines the switching
+function ``sigma(t) = lambda_f^T expm(A (tf - t)) b`` and the *extremal* control
+``u = -u_max sign(sigma)``. For a normal (controllable, single-input) system and a rest target,
+an extremal control that reaches the target is the unique time-optimal control (Lee & Markus
+1967, Ch. 2). Its switch times are *outputs*, the zeros of ``sigma``: a pair of switches is born
+where ``sigma`` grows a new pair of zeros and dies where two zeros merge, without any
+assumption on their number.
+
+* :func:`switching_function` evaluates ``sigma`` and ``sigma'`` on a grid resolving the fastest
+  mode (two matrix exponentials and ``O(sqrt(m))`` products);
+* :func:`switching_zeros` finds every zero (cubic Hermite interpolation of ``sigma`` and
+  ``sigma'`` split at its extrema, so a pair closer than the grid spacing is still seen), then
+  polishes it by Newton on the Taylor series of the exact ``sigma``;
+* :func:`extremal_min_time` finds ``tf`` and ``lambda_f`` by convex duality: ``S(tf)``, the
+  largest fraction of the transfer reachable in ``tf``, is the minimum of
+  ``u_max int_0^tf |sigma_lambda|`` over ``lambda^T (x_f - expm(A tf) x0) = -1`` (damped,
+  regularized Newton: the gradient is the extremal control's terminal miss and the Hessian
+  ``sum_i 2 u_max v_i v_i^T / |sigma'(t_i)|``, ``v_i = expm(A (tf - t_i)) b``, both exact), and
+  ``tf`` solves ``S(tf) = 1`` by Newton with ``dS/dtf = u_max |sigma(0)|``.
+
+Scaling: each state row is divided by its largest sensitivity to a switch-time change, so
+residuals read as relative switch-time errors, whatever the frequencies of the modes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from slewopt.ocp.bangbang import BangBang, _arc_maps, _as_system, _final_state, terminal_error
+
+__all__ = [
+    "CostateShootingError",
+    "ExtremalInfo",
+    "costate_from_switches",
+    "extremal_min_time",
+    "grid_points",
+    "switching_function",
+    "switching_zeros",
+]
+
+
+class CostateShootingError(RuntimeError):
+    """The costate shooting did not reach the target."""
+
+
+def grid_points(A: NDArray[np.float64], tf: float, per_period: int = 32,
+                minimum: int = 4000) -> int:
+    """Grid intervals on ``[0, tf]`` that resolve the fastest eigenvalue of ``A``
+    (``per_period`` points per period of ``max |eig(A)|``)."""
+    rho = float(np.max(np.abs(np.linalg.eigvals(A)), initial=0.0))
+    return int(max(minimum, math.ceil(tf * rho / (2 * math.pi) * per_period)))
+
+
+def _sigma_grid(A, b, lam, tf, m):
+    """:func:`switching_function` with its factors: ``sigma(tau = (a q + i) h) = W[a] . G[i]``."""
+    h = tf / m
+    q = max(1, math.isqrt(m + 1))
+    na = -(-(m + 1) // q)
+    Eh = scipy.linalg.expm(A * h)
+    EqT = scipy.linalg.expm(A.T * (q * h))
+    G = np.empty((q, b.size))
+    G[0] = b
+    for i in range(1, q):
+        G[i] = Eh @ G[i - 1]
+    W = np.empty((na, b.size))
+    W[0] = lam
+    for a in range(1, na):
+        W[a] = EqT @ W[a - 1]
+    sig = (W @ G.T).reshape(-1)[: m + 1]
+    dsig = -(W @ (G @ A.T).T).reshape(-1)[: m + 1]
+    t = tf - h * np.arange(m + 1)
+    return t[::-1].copy(), sig[::-1].copy(), dsig[::-1].copy(), W, G, q, h
+
+
+def switching_function(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
+                       m: int) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                        NDArray[np.float64]]:
+    """``sigma(t) = lam_f^T expm(A (tf - t)) b`` and ``sigma'(t)`` on ``m + 1`` uniform points.
+
+    Two matrix exponentials and ``O(sqrt(m))`` products: with ``tau = tf - t = (a q + i) h``,
+    ``sigma = (expm(A^T q h)^a lam_f) . (expm(A h)^i b)``.
+
+    Returns
+    -------
+    t, sigma, dsigma : ndarray, shape (m + 1,)
+        Ascending times on ``[0, tf]``, ``sigma`` and ``d sigma / dt`` there.
+    """
+    A, b = _as_system(A, B)
+    return _sigma_grid(A, b, np.asarray(lam_f, float), float(tf), int(m))[:3]
+
+
+def _cubic_eval(c, x):
+    return ((c[3] * x + c[2]) * x + c[1]) * x + c[0]
+
+
+def _cubic_root(c, lo, hi):
+    """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` (vectorized
+    bisection, 44 halvings: 1e-13 of the spacing, before the polish on the exact sigma)."""
+    flo = _cubic_eval(c, lo)
+    for _ in range(44):
+        mid = 0.5 * (lo + hi)
+        fm = _cubic_eval(c, mid)
+        left = flo * fm <= 0
+        hi = np.where(left, mid, hi)
+        lo = np.where(left, lo, mid)
+        flo = np.where(left, flo, fm)
+    return 0.5 * (lo + hi)
+
+
+def _hermite_roots(t, s, ds):
+    """Roots in ``[t_0, t_m)`` of the cubic Hermite interpolant of ``(s, ds)`` on the grid.
+
+    Each interval's cubic is split at its interior extrema into monotone pieces, so a pair of
+    zeros closer than the spacing (sigma dipping through zero between two samples) is found.
+    """
+    h = t[1] - t[0]
+    s0, s1, d0, d1 = s[:-1], s[1:], h * ds[:-1], h * ds[1:]
+    a1, a2, a3 = d0, -3 * s0 - 2 * d0 + 3 * s1 - d1, 2 * s0 + d0 - 2 * s1 + d1
+    disc = a2**2 - 3 * a3 * a1
+    ok = disc >= 0
+    sq = np.sqrt(np.where(ok, disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e1 = np.where(a3 != 0, (-a2 - sq) / (3 * a3), np.where(a2 != 0, -a1 / (2 * a2), 2.0))
+        e2 = np.where(a3 != 0, (-a2 + sq) / (3 * a3), 2.0)
+    e1 = np.where(ok & (e1 > 0) & (e1 < 1), e1, 2.0)
+    e2 = np.where(ok & (e2 > 0) & (e2 < 1), e2, 2.0)
+    ea, eb = np.minimum(e1, e2), np.maximum(e1, e2)
+    c = np.array([s0, a1, a2, a3])
+    cand = (s0 * s1 <= 0) | (ea < 1) | (eb < 1)
+    idx = np.flatnonzero(cand)
+    if idx.size == 0:
+        return np.empty(0)
+    cc = c[:, idx]
+    pts = [np.zeros(idx.size), np.where(ea[idx] < 1, ea[idx], 1.0),
+           np.where(eb[idx] < 1, eb[idx], 1.0), np.ones(idx.size)]
+    roots = []
+    for lo, hi in itertools.pairwise(pts):
+        flo, fhi = _cubic_eval(cc, lo), _cubic_eval(cc, hi)
+        br = (hi > lo) & (flo * fhi <= 0) & ~((fhi == 0) & (hi < 1))
+        if np.any(br):
+            k = np.flatnonzero(br)
+            x = _cubic_root(cc[:, k], lo[k], hi[k])
+            roots.append(t[idx[k]] + h * x)
+    return np.sort(np.concatenate(roots)) if roots else np.empty(0)
+
+
+def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
+                    m: int | None = None) -> tuple[int, NDArray[np.float64],
+                                                   NDArray[np.float64]]:
+    """Zeros of ``sigma`` in ``(0, tf)``, polished to round-off, and the first control sign.
+
+    Parameters
+    ----------
+    A, B : array_like
+        The plant.
+    lam_f : array_like
+        Final costate.
+    tf : float
+        Final time.
+    m : int, optional
+        Grid intervals (default :func:`grid_points`).
+
+    Returns
+    -------
+    first_sign : int
+        ``-sign(sigma)`` on the first arc (``+1`` if ``sigma`` vanishes identically).
+    zeros : ndarray
+        Ascending zeros (switch times).
+    slopes : ndarray
+        ``sigma'`` at each zero.
+    """
+    A, b = _as_system(A, B)
+    lam = np.asarray(lam_f, float)
+    m = m or grid_points(A, tf)
+    t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, float(tf), m)
+    raw = _hermite_roots(t, s, ds)
+    raw = raw[(raw > 0) & (raw < tf)]
+    # Newton on the Taylor series of the exact sigma about the nearest grid point t_j:
+    # sigma(t_j - e) = lam^T expm(A tau_j) expm(A e) b = sum_k c_k e^k,
+    # c_k = (A^T)^k W[a] . G[i] / k!  with tau_j = tf - t_j = (a q + i) h.
+    jr = np.clip(np.rint((tf - raw) / h).astype(int), 0, m)  # index in tau
+    a_idx, i_idx = jr // q, jr % q
+    Wk = W[a_idx]
+    Gz = G[i_idx]
+    n_terms = 26
+    c = np.empty((raw.size, n_terms))
+    for k in range(n_terms):
+        c[:, k] = np.einsum("ij,ij->i", Wk, Gz) / math.factorial(k)
+        Wk = Wk @ A
+    e = (tf - jr * h) - raw  # t_j - root
+    powers = np.arange(n_terms)
+    for _ in range(8):
+        pw = e[:, None] ** powers
+        f = np.einsum("ij,ij->i", c, pw)
+        df = np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            de = np.where(df != 0, f / df, 0.0)
+        de = np.clip(de, -h, h)
+        e = e - de
+    pw = e[:, None] ** powers
+    slopes = -np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
+    z = (tf - jr * h) - e
+    order = np.argsort(z)
+    z, slopes = z[order], slopes[order]
+    keep = (z > 0) & (z < tf)
+    if z.size > 1:  # a root seen from two adjacent intervals
+        keep &= np.concatenate([[True], np.diff(z) > 1e-13 * tf])
+    z, slopes = z[keep], slopes[keep]
+    nz = np.flatnonzero(s != 0)
+    if nz.size == 0:
+        return 1, z, slopes
+    first = -int(np.sign(s[nz[0]]))
+    if z.size and z[0] < t[nz[0]]:
+        first = -first  # the first nonzero sample lies after the first zero
+    return first, z, slopes
+
+
+def costate_from_switches(A: ArrayLike, B: ArrayLike, xf: ArrayLike,
+                          bang: BangBang) -> tuple[NDArray[np.float64], int, float]:
+    """Least-squares ``lambda_f`` with ``sigma(t_i) = 0`` at every switch and ``H(tf) = 0``.
+
+    Returns ``(lambda_f, rank, residual)`` of the linear system (rank ``n`` for a unique one).
+    """
+    A, b = _as_system(A, B)
+    n = A.shape[0]
+    rows = []
+    P = np.eye(n)
+    maps = _arc_maps(A, b, bang)
+    for i in range(bang.n_switches, 0, -1):
+        P = P @ maps[i][0]
+        rows.append(P @ b)
+    rows = rows[::-1]
+    rows.append(A @ np.asarray(xf, float) + b * bang.arc_values[-1])
+    M = np.array(rows)
+    rhs = np.zeros(len(rows))
+    rhs[-1] = -1.0
+    lam, *_ = np.linalg.lstsq(M, rhs, rcond=None)
+    return lam, int(np.linalg.matrix_rank(M)), float(np.linalg.norm(M @ lam - rhs))
+
+
+def _row_scale(A, b, tf, u_max, m) -> NDArray[np.float64]:
+    """``1 / (2 u_max tf max_t |expm(A (tf - t)) b|)`` per state: a terminal residual of a state
+    then reads as the relative switch-time error that would cause it."""
+    h = tf / m
+    Eh = scipy.linalg.expm(A * (h * 8))
+    v = b.copy()
+    vmax = np.abs(v)
+    for _ in range(m // 8 + 1):
+        v = Eh @ v
+        vmax = np.maximum(vmax, np.abs(v))
+    big = np.max(vmax)
+    vmax = np.where(vmax > 1e-14 * big, vmax, big)
+    return 1.0 / (2 * u_max * tf * vmax)
+
+
+@dataclass
+class _Point:
+    """Everything one evaluation of the extremal control of a costate gives."""
+
+    lam: NDArray[np.float64]
+    tf: float
+    bang: BangBang
+    x_tf: NDArray[np.float64]
+    free: NDArray[np.float64]  # expm(A tf) x0
+    v0: NDArray[np.float64]  # expm(A tf) b
+    V: NDArray[np.float64]  # v_i = expm(A (tf - t_i)) b, one row per switch
+    slopes: NDArray[np.float64]
+
+    @property
+    def value(self) -> float:
+        """``u_max int |sigma| = lambda^T (expm(A tf) x0 - x(tf))``."""
+        return float(self.lam @ (self.free - self.x_tf))
+
+
+def _evaluate(A, b, x0, u_max, lam, tf, m) -> _Point:
+    first, z, sl = switching_zeros(A, b, lam, tf, m)
+    bang = BangBang(u_max, first, tuple(z), tf)
+    maps = _arc_maps(A, b, bang)
+    x_tf = _final_state(x0, maps)
+    n = b.size
+    V = np.empty((bang.n_switches, n))
+    P = np.eye(n)
+    for i in range(bang.n_switches, 0, -1):
+        P = P @ maps[i][0]
+        V[i - 1] = P @ b
+    E_tf = P @ maps[0][0]
+    return _Point(lam, tf, bang, x_tf, E_tf @ x0, E_tf @ b, V, sl)
+
+
+def _hessian(pt: _Point) -> NDArray[np.float64]:
+    """``d^2 (u_max int |sigma|) / d lambda^2 = -dx(tf)/dlambda = sum 2 u_max v v^T / |sigma'|``."""
+    w = 2 * pt.bang.u_max / np.maximum(np.abs(pt.slopes), np.finfo(float).tiny)
+    return (pt.V.T * w) @ pt.V
+
+
+@dataclass(frozen=True)
+class ExtremalInfo:
+    """How :func:`extremal_min_time` went.
+
+    Attributes
+    ----------
+    converged : bool
+        The terminal residual reached ``tol``.
+    residual : float
+        Final scaled residual ``max |R (x(tf) - x_f)|`` (a relative switch-time error).
+    terminal_error : float
+        :func:`~slewopt.ocp.bangbang.terminal_error` of the final control (relative to the slew).
+    outer_iterations, inner_iterations : int
+        Updates of ``tf`` and Newton steps on the costate.
+    history : tuple of (float, float, int)
+        ``(tf, reach fraction, number of switches)`` after each update of ``tf``.
+    """
+
+    converged: bool
+    residual: float
+    terminal_error: float
+    outer_iterations: int
+    inner_iterations: int
+    history: tuple[tuple[float, float, int], ...]
+
+    @property
+    def iterations(self) -> int:
+        """Newton steps on the costate (all updates of ``tf``)."""
+        return self.inner_iterations
+
+
+def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
+    """``S(tf) = min { u_max int |sigma_lambda| : lambda^T d = -1 }``, ``d = x_f - expm(A tf) x0``:
+    the largest fraction of the transfer reachable in ``tf`` (convex duality), by damped,
+    regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane."""
+    Einv = scipy.linalg.expm(A * tf)
+    d = xf - Einv @ x0
+    ds = d * R  # constraint in mu: mu^T (R d) = -1
+    Z = scipy.linalg.null_space(ds[None, :])
+    mu_p = -ds / (ds @ ds)
+    mu = lam / R
+    mu = mu_p + Z @ (Z.T @ mu) if abs(mu @ ds) < 1e-300 else mu / -(mu @ ds)
+    pt = _evaluate(A, b, x0, u_max, R * mu, tf, m)
+    reg = 1e-10
+    its = 0
+
+    def gnorm(p: _Point) -> float:
+        return float(np.max(np.abs(Z.T @ (R * (p.free - p.x_tf)))))
+    for its in range(1, max_iter + 1):
+        g = Z.T @ (R * (pt.free - pt.x_tf))  # gradient in c (mu = mu_p + Z c)
+        H = Z.T @ (R[:, None] * _hessian(pt) * R[None, :]) @ Z
+        f0 = pt.value
+        scale_h = max(float(np.max(np.abs(np.diag(H)), initial=0.0)), 1e-300)
+        if float(np.max(np.abs(g))) <= tol:  # scaled like the terminal residual
+            break
+        accepted = False
+        while reg < 1e12:
+            step = -np.linalg.solve(H + reg * scale_h * np.eye(H.shape[0]), g)
+            alpha = 1.0
+            while alpha > 1e-4:
+                mu_new = mu + alpha * (Z @ step)
+                try:
+                    cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m)
+                except ValueError:
+                    cand = None
+                # Armijo on the convex objective; at its round-off level (a decrease of
+                # |g|^2 is invisible in f) a decrease of the gradient, the terminal miss
+                if cand is not None and (
+                        cand.value <= f0 + 1e-4 * alpha * float(g @ step)
+                        or (cand.value <= f0 + 1e-13 * abs(f0)
+                            and gnorm(cand) < 0.9 * float(np.max(np.abs(g))))):
+                    accepted = True
+                    break
+                alpha *= 0.25
+            if accepted:
+                break
+            reg *= 100
+        if not accepted:
+            break
+        mu, pt = mu_new, cand
+        reg = max(reg / 100, 1e-12) if alpha == 1.0 else reg
+    return pt, its
+
+
+def extremal_min_time(
+    A: ArrayLike,
+    B: ArrayLike,
+    x0: ArrayLike,
+    xf: ArrayLike,
+    u_max: float,
+    lam_guess: ArrayLike,
+    tf_guess: float,
+    *,
+    tol: float = 1e-12,
+    accept_tol: float = 1e-9,
+    max_outer: int = 40,
+    max_inner: int = 60,
+    per_period: int = 32,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[BangBang, NDArray[np.float64], ExtremalInfo]:
+    """Minimum time and its extremal control from the costate (no switch structure assumed).
+
+    ``tf`` solves ``S(tf) = 1`` (Newton, ``dS/dtf = u_max |sigma(0)|`` by the envelope theorem),
+    where ``S(tf)`` is the largest fraction of the transfer reachable in ``tf``: the minimum of
+    the convex function ``u_max int_0^tf |sigma_lambda(t)| dt`` over ``lambda^T d = -1``
+    (:func:`_reach_fraction`). Its gradient is the terminal miss of the extremal control and its
+    Hessian ``sum_i 2 u_max v_i v_i^T / |sigma'(t_i)|``, so the Newton steps see the whole
+    switching function and switch pairs are born and merge as the costate moves.
+
+    Parameters
+    ----------
+    A, B, x0, xf, u_max
+        The plant, the transfer and the bound.
+    lam_guess : array_like
+        Starting final costate (direction only), e.g. the previous truncation's padded with
+        zeros, or an LP dual.
+    tf_guess : float
+        Starting final time.
+    tol : float, optional
+        Tolerance on the scaled terminal residual.
+    accept_tol : float, optional
+        Residual accepted when the iteration stops improving (round-off floor); above it the
+        search has failed.
+    max_outer, max_inner : int, optional
+        Iteration limits.
+    per_period : int, optional
+        Grid points per period of the fastest eigenvalue in the zero search.
+    progress : callable, optional
+        Receives one line per update of ``tf``.
+
+    Returns
+    -------
+    bang : BangBang
+    lam_f : ndarray
+        The final costate, normalized by ``H(tf) = 0``.
+    info : ExtremalInfo
+
+    Raises
+    ------
+    CostateShootingError
+        If it does not converge (with the history in the message).
+    """
+    A, b = _as_system(A, B)
+    x0 = np.asarray(x0, float)
+    xf = np.asarray(xf, float)
+    say = progress or (lambda _msg: None)
+    tf = float(tf_guess)
+    m = grid_points(A, tf, per_period)
+    R = _row_scale(A, b, tf, u_max, m)
+    lam = np.asarray(lam_guess, float)
+    history = []
+    inner = 0
+    pt = None
+    rn = best_rn = np.inf
+    for _ in range(max_outer):
+        pt, its = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
+                                  max_iter=max_inner)
+        inner += its
+        lam = pt.lam
+        S = pt.value
+        rn = float(np.max(np.abs(R * (pt.x_tf - xf))))
+        history.append((tf, S, pt.bang.n_switches))
+        say(f"extremal: tf = {tf:.13f} s, reach fraction 1 {S - 1:+.3e}, "
+            f"{pt.bang.n_switches} switches, residual {rn:.2e} ({its} Newton steps)")
+        if rn <= tol:
+            break
+        if len(history) > 3 and rn >= 0.5 * best_rn and rn <= accept_tol:
+            break  # round-off floor: no further progress
+        best_rn = min(best_rn, rn)
+        dS = u_max * abs(float(lam @ pt.v0))
+        if not dS > 0:
+            break
+        tf = tf + (1.0 - S) / dS
+    converged = rn <= accept_tol
+    bang = pt.bang
+    term = terminal_error(pt.x_tf, x0, xf, bang.tf)
+    info = ExtremalInfo(converged=converged, residual=rn, terminal_error=term,
+                        outer_iterations=len(history), inner_iterations=inner,
+                        history=tuple(history))
+    lam = pt.lam
+    h_tf = float(lam @ (A @ xf + b * bang.arc_values[-1]))
+    if h_tf < 0:
+        lam = lam / -h_tf
+    if not converged:
+        raise CostateShootingError(
+            f"extremal search did not converge: scaled terminal residual {rn:.2e} > "
+            f"{accept_tol:.0e} "
+            f"after {len(history)} updates of tf and {inner} Newton steps "
+            f"({bang.n_switches} switches at tf = {bang.tf:.12g} s)")
+    return bang, lam, info
