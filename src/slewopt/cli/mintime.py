@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
@@ -19,6 +19,12 @@ def register(sub) -> None:
     p.add_argument("--modes", type=int, default=2, metavar="N",
                    help="flexible modes (default 2)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe",
+                   help="modal model: finite elements (fe, default) or the exact "
+                   "characteristic-equation modes (exact); lumped problems are exact either way")
+    p.add_argument("--method", choices=("auto", "costate", "collocation"), default="auto",
+                   help="costate continuation (falling back to collocation: auto, default), "
+                   "costate only, or the collocation pipeline")
     p.add_argument("--transcription", choices=sorted(TRANSCRIPTIONS), default="trapezoidal")
     p.add_argument("--mesh", type=int, default=None, metavar="N",
                    help="collocation intervals (default: scaled to the highest mode)")
@@ -31,6 +37,11 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def d_model(res) -> str:
+    """The model's name as the JSON reports it."""
+    return res.summary()["model"]
+
+
 def run(args) -> int:
     """Solve and print the result (text or JSON)."""
     problem = load(args)
@@ -38,7 +49,7 @@ def run(args) -> int:
         raise ValueError(f"--modes = {args.modes}: must be >= 0")
     m = problem.maneuver
     u = problem.units
-    modal = truncate(build_model(problem, args.elements), args.modes)
+    modal = modal_model(problem, args.modes, args.model, args.elements)
     rate = None if args.rate_limit is None else args.rate_limit / to_display(1.0, u.torque)
     if rate is not None and not rate > 0:
         raise ValueError(f"--rate-limit = {args.rate_limit}: must be > 0")
@@ -48,7 +59,8 @@ def run(args) -> int:
 
     res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
                          transcription=TRANSCRIPTIONS[args.transcription](), mesh=args.mesh,
-                         rate_limit=rate, progress=progress)
+                         rate_limit=rate, progress=progress,
+                         method="collocation" if rate is not None else args.method)
     plant_inertia = problem.structure.total_inertia
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, plant_inertia, m.alpha).tf
     if args.plot:
@@ -60,8 +72,10 @@ def run(args) -> int:
         d.update(problem=problem.name, tf_torque_shaped=tf_shaped, alpha=m.alpha)
         print(dumps(d))
         return 0
-    status = "certified optimal (Pontryagin)" if res.certified else "NOT certified"
-    print(f"{problem.name}: minimum-time slew, rigid + {args.modes} flexible modes: {status}")
+    cert = res.certificate
+    status = f"certified optimal ({cert.argument})" if res.certified else "NOT certified"
+    print(f"{problem.name}: minimum-time slew, rigid + {args.modes} flexible modes "
+          f"({d_model(res)} model): {status}")
     print(f"  tf            {res.tf:.12f} s")
     print(f"  rigid tf      {res.tf_rigid:.12f} s  (bang-bang on the plant's rigid inertia, "
           f"+{100 * (res.tf / res.tf_rigid - 1):.4f} %)")
@@ -69,9 +83,13 @@ def run(args) -> int:
     if res.switch_times:
         times = ", ".join(f"{s:.9f}" for s in res.switch_times)
         print(f"  switches      {len(res.switch_times)}: {times}")
-        print(f"  terminal error {res.terminal_error:.2e} (independent DOP853 re-simulation)")
+        print(f"  terminal error {res.terminal_error:.2e} (independent {cert.integrator} "
+              f"propagation)")
     for r in res.reasons:
         print(f"  reason: {r}")
+    if not res.certified:
+        for r in res.tried:
+            print(f"  tried: {r}")
     how = ("costate continuation" if res.collocation is None else
            f"collocation {res.collocation.transcription}, {res.collocation.n_intervals} intervals")
     print(f"  solved in {res.solve_seconds:.2f} s ({how}, seed: {res.seed})")

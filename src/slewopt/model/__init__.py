@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from slewopt.model.base import EnergyPart, Model, Output, Parameter
+from slewopt.model.exact_modal import MODEL_KINDS, exact_modal_model, modal_model
 from slewopt.model.fem import build_hub_beam_model
 from slewopt.model.lumped import build_lumped_model
 from slewopt.model.modal import ModalBasis, ModalModel, modal_analysis, truncate
@@ -10,6 +11,7 @@ from slewopt.model.symbolic import SymbolicModel, symbolic_model
 from slewopt.problem.spec import HubBeamStructure, LumpedStructure, Problem
 
 __all__ = [
+    "MODEL_KINDS",
     "EnergyPart",
     "ModalBasis",
     "ModalModel",
@@ -20,7 +22,9 @@ __all__ = [
     "build_hub_beam_model",
     "build_lumped_model",
     "build_model",
+    "exact_modal_model",
     "modal_analysis",
+    "modal_model",
     "symbolic_model",
     "truncate",
 ]

@@ -515,7 +515,7 @@ def clamped_frequencies(beams: BeamSpec, n: int) -> np.ndarray:
 
 
 def mode_shape(
-    lam: float, structure: HubBeamStructure | BeamSpec, x: ArrayLike
+    lam: float, structure: HubBeamStructure | BeamSpec, x: ArrayLike, derivative: int = 0
 ) -> tuple[np.ndarray, float]:
     """Mass-normalized mode shape at a characteristic root ``lambda``.
 
@@ -527,6 +527,8 @@ def mode_shape(
         Hub and beams (hub free) or the beams alone (hub held fixed, ``theta = 0``).
     x : array_like
         Radii ``lo <= x <= l`` [m] at which the rotating-frame deflection is evaluated.
+    derivative : {0, 1}, optional
+        Return the deflection (0) or its slope ``y'(x)`` (1).
 
     Returns
     -------
@@ -584,5 +586,7 @@ def mode_shape(
     if yl < 0 or (yl == 0 and theta < 0):
         scale = -scale
     xx = np.asarray(x, dtype=float)
-    y = scale * (z(xx) - xx * theta)
+    if derivative not in (0, 1):
+        raise ValueError(f"derivative = {derivative!r}: must be 0 or 1")
+    y = scale * (z(xx) - xx * theta) if derivative == 0 else scale * (z(xx, 1) - theta)
     return y, scale * theta

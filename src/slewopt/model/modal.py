@@ -26,6 +26,7 @@ __all__ = [
     "eigh_low_modes",
     "hub_rows",
     "modal_analysis",
+    "modal_model_from_modes",
     "scale_frequencies",
     "truncate",
     "with_damping",
@@ -298,6 +299,30 @@ def with_damping(modal: ModalModel, damping_ratio: float) -> ModalModel:
     zeta = np.full(modal.omega.size, float(damping_ratio))
     zeta[0] = 0.0
     return _assemble(modal.model, np.array(modal.omega), np.array(modal.Phi), zeta)
+
+
+def modal_model_from_modes(model: Model, omega: np.ndarray, Phi: np.ndarray,
+                           zeta: np.ndarray | None = None) -> ModalModel:
+    """A :class:`ModalModel` of ``model`` from given frequencies and mass-normalized shapes.
+
+    Parameters
+    ----------
+    model : Model
+        The discretized model whose coordinates ``Phi`` is expressed in (its input vector and
+        output rows are used).
+    omega : ndarray, shape (k,)
+        Frequencies [rad/s], ``omega[0] = 0`` (the rigid mode).
+    Phi : ndarray, shape (n_dof, k)
+        Mode shapes in the model's coordinates.
+    zeta : ndarray, optional
+        Damping ratios (default: the model's, 0 for the rigid mode).
+    """
+    omega = np.asarray(omega, float)
+    if zeta is None:
+        zeta = np.full(omega.size, float(model.damping_ratio))
+        zeta[0] = 0.0
+    return _assemble(model, omega.copy(), np.asarray(Phi, float).copy(),
+                     np.asarray(zeta, float).copy())
 
 
 def _assemble(model: Model, omega: np.ndarray, Phi: np.ndarray, zeta: np.ndarray) -> ModalModel:

@@ -19,6 +19,7 @@ from slewopt.ocp.bangbang import BangBang, _as_system, _expm_grid, state_weights
 from slewopt.ocp.extremal import (
     costate_from_switches,
     grid_points,
+    single_threaded,
     switching_function,
     switching_zeros,
 )
@@ -170,12 +171,12 @@ def _costate_in_family(A, b, xf, bang, lam_p, n_grid=4001):
     Nul = scipy.linalg.null_space(np.array(rows))
     if Nul.shape[1] == 0:
         return lam_p
-    t = np.linspace(0, bang.tf, n_grid)[1:-1]
+    t = np.linspace(0, bang.tf, n_grid)
+    V = (_expm_grid(A, t) @ b)[::-1]  # v(t_j) = expm(A (tf - t_j)) b on the uniform grid
     dist = np.min(np.abs(t[:, None] - np.array([0.0, *bang.switch_times, bang.tf])[None, :]),
                   axis=1)
     keep = dist > 1e-6 * bang.tf
-    t, dist = t[keep], dist[keep]
-    V = _expm_grid(A, bang.tf - t[::-1])[::-1] @ b  # v(t) = expm(A (tf - t)) b
+    t, dist, V = t[keep], dist[keep], V[keep]
     u = bang.control(t)
     # -u (lam_p + Nul c) . v >= delta * dist * scale
     sc = float(np.max(np.abs(V @ lam_p))) or 1.0
@@ -191,6 +192,7 @@ def _costate_in_family(A, b, xf, bang, lam_p, n_grid=4001):
     return lam_p + Nul @ res.x[:k]
 
 
+@single_threaded
 def certify(
     A: ArrayLike,
     B: ArrayLike,

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import threadpool_limits
 
 from slewopt.ocp.bangbang import BangBang, _arc_maps, _as_system, _final_state, terminal_error
 
@@ -43,9 +44,23 @@ __all__ = [
     "costate_from_switches",
     "extremal_min_time",
     "grid_points",
+    "single_threaded",
     "switching_function",
     "switching_zeros",
 ]
+
+
+def single_threaded(func):
+    """Run ``func`` with BLAS limited to one thread: its matrices are small, and threads on a
+    shared machine make each product orders of magnitude slower."""
+    import functools
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(1):
+            return func(*args, **kwargs)
+
+    return wrapper
 
 
 class CostateShootingError(RuntimeError):
@@ -137,8 +152,6 @@ def _hermite_roots(t, s, ds):
     c = np.array([s0, a1, a2, a3])
     cand = (s0 * s1 <= 0) | (ea < 1) | (eb < 1)
     idx = np.flatnonzero(cand)
-    if idx.size == 0:
-        return np.empty(0)
     cc = c[:, idx]
     pts = [np.zeros(idx.size), np.where(ea[idx] < 1, ea[idx], 1.0),
            np.where(eb[idx] < 1, eb[idx], 1.0), np.ones(idx.size)]
@@ -150,7 +163,33 @@ def _hermite_roots(t, s, ds):
             k = np.flatnonzero(br)
             x = _cubic_root(cc[:, k], lo[k], hi[k])
             roots.append(t[idx[k]] + h * x)
-    return np.sort(np.concatenate(roots)) if roots else np.empty(0)
+    found = np.sort(np.concatenate(roots)) if roots else np.empty(0)
+    # extrema that come close to zero without crossing it in the interpolant: the cubic's
+    # error (about (h omega)^4 / 384 of sigma) could hide a crossing; they are checked on the
+    # exact sigma by the caller
+    near = []
+    tol = 1e-3 * float(np.max(np.abs(s)))
+    for e in (ea, eb):
+        inside = e < 1
+        pe = _cubic_eval(c, np.where(inside, e, 0.0))
+        sel = inside & (np.abs(pe) <= tol) & (pe * s0 > 0)
+        near.append(t[:-1][sel] + h * e[sel])
+    return found, np.concatenate(near)
+
+
+def _taylor(A, W, G, q, h, tf, m, times, n_terms):
+    """Taylor coefficients of the exact sigma about the grid point nearest each time:
+    ``sigma(t_j - e) = sum_k c_k e^k``, ``c_k = (A^T)^k W[a] . G[i] / k!`` with
+    ``tau_j = tf - t_j = (a q + i) h``; returns ``(c, e0, t_j)`` with ``e0 = t_j - time``."""
+    jr = np.clip(np.rint((tf - times) / h).astype(int), 0, m)
+    Wk = W[jr // q]
+    Gz = G[jr % q]
+    c = np.empty((times.size, n_terms))
+    for k in range(n_terms):
+        c[:, k] = np.einsum("ij,ij->i", Wk, Gz) / math.factorial(k)
+        Wk = Wk @ A
+    tj = tf - jr * h
+    return c, tj - times, tj
 
 
 def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
@@ -182,21 +221,34 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
     lam = np.asarray(lam_f, float)
     m = m or grid_points(A, tf)
     t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, float(tf), m)
-    raw = _hermite_roots(t, s, ds)
+    raw, near = _hermite_roots(t, s, ds)
     raw = raw[(raw > 0) & (raw < tf)]
+    near = near[(near > 0) & (near < tf)]
+    krylov_terms = 26
+    if near.size:  # exact extremum of sigma there: two more root guesses where it crosses
+        c, e, tj = _taylor(A, W, G, q, h, tf, m, near, krylov_terms)
+        powers = np.arange(krylov_terms)
+        for _ in range(8):  # Newton on sigma' = 0
+            pw = e[:, None] ** powers
+            d1 = np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
+            d2 = np.einsum("ij,ij->i", c[:, 2:], (powers[2:] * (powers[2:] - 1)) * pw[:, :-2])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                de = np.where(d2 != 0, d1 / d2, 0.0)
+            e = e - np.clip(de, -h, h)
+        pw = e[:, None] ** powers
+        f = np.einsum("ij,ij->i", c, pw)
+        d2 = np.einsum("ij,ij->i", c[:, 2:], (powers[2:] * (powers[2:] - 1)) * pw[:, :-2])
+        cross = (f * c[:, 0] < 0) & (f * d2 < 0)  # the extremum is across zero from t_j
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.sqrt(np.where(cross, -2 * f / d2, 0.0))
+        x = tj - e
+        raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
+        raw = raw[(raw > 0) & (raw < tf)]
     # Newton on the Taylor series of the exact sigma about the nearest grid point t_j:
     # sigma(t_j - e) = lam^T expm(A tau_j) expm(A e) b = sum_k c_k e^k,
     # c_k = (A^T)^k W[a] . G[i] / k!  with tau_j = tf - t_j = (a q + i) h.
-    jr = np.clip(np.rint((tf - raw) / h).astype(int), 0, m)  # index in tau
-    a_idx, i_idx = jr // q, jr % q
-    Wk = W[a_idx]
-    Gz = G[i_idx]
-    n_terms = 26
-    c = np.empty((raw.size, n_terms))
-    for k in range(n_terms):
-        c[:, k] = np.einsum("ij,ij->i", Wk, Gz) / math.factorial(k)
-        Wk = Wk @ A
-    e = (tf - jr * h) - raw  # t_j - root
+    n_terms = krylov_terms
+    c, e, tj = _taylor(A, W, G, q, h, tf, m, raw, n_terms)
     powers = np.arange(n_terms)
     for _ in range(8):
         pw = e[:, None] ** powers
@@ -208,7 +260,7 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         e = e - de
     pw = e[:, None] ** powers
     slopes = -np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
-    z = (tf - jr * h) - e
+    z = tj - e
     order = np.argsort(z)
     z, slopes = z[order], slopes[order]
     keep = (z > 0) & (z < tf)
@@ -350,7 +402,8 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
 
     def gnorm(p: _Point) -> float:
         return float(np.max(np.abs(Z.T @ (R * (p.free - p.x_tf)))))
-    for its in range(1, max_iter + 1):
+    for _ in range(max_iter):
+        its += 1
         g = Z.T @ (R * (pt.free - pt.x_tf))  # gradient in c (mu = mu_p + Z c)
         H = Z.T @ (R[:, None] * _hessian(pt) * R[None, :]) @ Z
         f0 = pt.value
@@ -359,7 +412,11 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
             break
         accepted = False
         while reg < 1e12:
-            step = -np.linalg.solve(H + reg * scale_h * np.eye(H.shape[0]), g)
+            # Levenberg-Marquardt with a gradient-proportional floor (Yamashita-Fukushima):
+            # directions the switches cannot see yet (a new mode's costate) get a step of
+            # about 0.3 |mu|, and the floor vanishes as the gradient does (fast local rate)
+            lm = reg * scale_h + float(np.linalg.norm(g)) / (0.3 * float(np.linalg.norm(mu)))
+            step = -np.linalg.solve(H + lm * np.eye(H.shape[0]), g)
             alpha = 1.0
             while alpha > 1e-4:
                 mu_new = mu + alpha * (Z @ step)
@@ -386,6 +443,7 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
     return pt, its
 
 
+@single_threaded
 def extremal_min_time(
     A: ArrayLike,
     B: ArrayLike,

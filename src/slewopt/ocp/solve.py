@@ -33,10 +33,15 @@ import scipy.linalg
 from threadpoolctl import threadpool_limits
 
 from slewopt.model.modal import ModalModel
-from slewopt.ocp.certificate import certify
 from slewopt.ocp.bangbang import BangBang
+from slewopt.ocp.certificate import certify
 from slewopt.ocp.collocation import HermiteSimpson, Radau, Trapezoidal
-from slewopt.ocp.extremal import CostateShootingError, costate_from_switches, extremal_min_time
+from slewopt.ocp.extremal import (
+    CostateShootingError,
+    costate_from_switches,
+    extremal_min_time,
+    single_threaded,
+)
 from slewopt.ocp.gridlp import lp_min_time
 from slewopt.ocp.nlp import Transcription
 from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
@@ -98,6 +103,7 @@ def _modal_indices(n_modes: int, k: int) -> np.ndarray:
     return np.concatenate([np.arange(k), n_modes + np.arange(k)])
 
 
+@single_threaded
 def modal_continuation(
     modal: ModalModel,
     start: float,
