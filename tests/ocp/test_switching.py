@@ -254,7 +254,7 @@ def test_wrong_structure_two_switches_fewer(tamu, tamu_solutions):
     assert (info.n_equations, info.n_unknowns) == (6, 4)
     cert = certify(modal.A, modal.B, x0, xf, bang)
     assert not cert.certified
-    assert any("costate is not unique" in r for r in cert.reasons)
+    assert cert.costate_rank < x0.size  # 3 switches + H = 0: the costate is not unique
     assert any("target is missed" in r for r in cert.reasons)
 
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from slewopt.cli.common import add_problem_argument, dumps, load, table
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
 from slewopt.problem.units import to_display
 from slewopt.references.catalog import design_inertia_sweep, standard_profiles
@@ -25,6 +25,7 @@ def register(sub) -> None:
                    help="flexible modes of the plant (default 10)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
                    help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
     p.add_argument("--alpha", type=float, default=None,
                    help="shaping parameter of the torque-shaped and versine profiles "
                    "(default: the problem's)")
@@ -44,12 +45,13 @@ def run(args) -> int:
     problem = load(args)
     if args.modes < 1:
         raise ValueError(f"--modes = {args.modes}: must be >= 1")
-    modal = truncate(build_model(problem, args.elements), args.modes)
+    modal = modal_model(problem, args.modes, args.model, args.elements)
     profiles = standard_profiles(problem, modal, alpha=args.alpha)
     if args.mintime_modes >= 0:
         k = min(args.mintime_modes, args.modes)
         m = problem.maneuver
-        opt = solve_min_time(truncate(modal.model, k), m.start, m.angle, m.torque_limit)
+        opt = solve_min_time(modal_model(problem, k, args.model, args.elements), m.start,
+                             m.angle, m.torque_limit)
         if opt.certified:
             prof = dataclasses.replace(opt.profile(), name=f"minimum-time ({k} modes)")
             profiles.append(prof)

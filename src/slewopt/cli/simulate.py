@@ -11,7 +11,7 @@ from slewopt.design.sampled import critical_damping, sampled_loop_stability
 from slewopt.loop.continuous import closed_loop_matrix
 from slewopt.loop.experiment import LAWS, plant_problem, run_problem
 from slewopt.loop.laws import Gains
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.problem.units import to_display
 
 PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0), "exact": (3000.0, 800.0, 0.0)}
@@ -35,6 +35,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--modes", type=int, default=10, metavar="N")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
     p.add_argument("--duration", type=float, default=None, help="seconds (default: problem's)")
     p.add_argument("--band", type=float, default=0.02, help="settling band, fraction of slew")
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
@@ -87,7 +88,7 @@ def run(args) -> int:
                                        duration=args.duration, band_fraction=args.band)
         modal = result.modal
     else:
-        modal = truncate(build_model(problem, args.elements), args.modes)
+        modal = modal_model(problem, args.modes, args.model, args.elements)
         result = run_problem(problem, modal, args.law, gains, ideal=args.ideal,
                              alpha=args.alpha, u_max=u_max, seed=args.seed,
                              duration=args.duration, band_fraction=args.band)
