@@ -6,7 +6,7 @@ import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.comparison import compare
-from slewopt.model import DEFAULT_ELEMENTS
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 
 __all__ = ["register", "run"]
 
@@ -20,6 +20,7 @@ def register(sub) -> None:
                    help="flexible modes of the plant (default 10)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
                    help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
     p.add_argument("--alpha", type=float, default=None,
                    help="shaping parameter of the torque-shaped and versine profiles "
                    "(default: the problem's)")
@@ -39,7 +40,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Print the comparison table (text or JSON), optionally save the figure."""
-    res = compare(load(args), modes=args.modes, elements=args.elements, alpha=args.alpha,
+    res = compare(load(args), modes=args.modes, elements=args.elements, model=args.model,
+                  alpha=args.alpha,
                   level=args.level, mintime_modes=args.mintime_modes,
                   robustness_points=args.robustness_points)
     for note in res.data["notes"]:

@@ -6,7 +6,7 @@ import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
-from slewopt.model import DEFAULT_ELEMENTS
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 from slewopt.ocp.solve import TRANSCRIPTIONS
 
 __all__ = ["register", "run"]
@@ -20,6 +20,12 @@ def register(sub) -> None:
     p.add_argument("--modes", type=int, default=2, metavar="N",
                    help="flexible modes (default 2)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe",
+                   help="modal model: finite elements (fe, default) or the exact "
+                   "characteristic-equation modes (exact); lumped problems are exact either way")
+    p.add_argument("--method", choices=("auto", "costate", "collocation"), default="auto",
+                   help="costate continuation (falling back to collocation: auto, default), "
+                   "costate only, or the collocation pipeline")
     p.add_argument("--transcription", choices=sorted(TRANSCRIPTIONS), default="trapezoidal")
     p.add_argument("--mesh", type=int, default=None, metavar="N",
                    help="collocation intervals (default: scaled to the highest mode)")
@@ -39,8 +45,8 @@ def run(args) -> int:
     def progress(msg: str) -> None:
         print(f"[mintime] {msg}", file=sys.stderr, flush=True)
 
-    res = min_time(load(args), args.modes, elements=args.elements,
-                   transcription=args.transcription, mesh=args.mesh,
+    res = min_time(load(args), args.modes, elements=args.elements, model=args.model,
+                   method=args.method, transcription=args.transcription, mesh=args.mesh,
                    rate_limit=args.rate_limit, progress=progress)
     if args.plot:
         res.plot(args.plot)

@@ -6,7 +6,7 @@ from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.inputs import PAPER_GAINS, gains_si
 from slewopt.jobs.simulation import parse_impulses, simulate
 from slewopt.loop.experiment import LAWS
-from slewopt.model import DEFAULT_ELEMENTS
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 
 __all__ = ["PAPER_GAINS", "parse_gains", "parse_impulses", "register", "run"]
 
@@ -29,6 +29,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--modes", type=int, default=10, metavar="N")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
     p.add_argument("--duration", type=float, default=None, help="seconds (default: problem's)")
     p.add_argument("--band", type=float, default=0.02, help="settling band, fraction of slew")
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
@@ -59,7 +60,7 @@ def parse_gains(text: str | None, law: str, torque_unit: str) -> tuple[float, fl
 def run(args) -> int:
     """Simulate and print the metrics (text or JSON)."""
     result = simulate(load(args), args.law, gains=args.gains, alpha=args.alpha, umax=args.umax,
-                      ideal=args.ideal, seed=args.seed, modes=args.modes,
+                      ideal=args.ideal, seed=args.seed, modes=args.modes, model=args.model,
                       elements=args.elements, duration=args.duration, band=args.band,
                       damping=args.damping, plant=args.plant,
                       allow_unstable=args.allow_unstable, open_loop=args.open_loop,

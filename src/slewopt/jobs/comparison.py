@@ -14,7 +14,7 @@ import os
 import numpy as np
 
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
@@ -81,7 +81,7 @@ class ProfileComparison(JobResult):
 
 
 def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
-            elements: int = DEFAULT_ELEMENTS, alpha: float | None = None,
+            elements: int = DEFAULT_ELEMENTS, model: str = "fe", alpha: float | None = None,
             level: float | None = None, mintime_modes: int = 2,
             robustness_points: int = 201) -> ProfileComparison:
     """Compare bang-bang, torque-shaped and input-shaped profiles open loop
@@ -95,6 +95,9 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
         Flexible modes of the plant.
     elements : int
         Finite elements per beam.
+    model : str
+        Modal model of the plant and the minimum-time row: finite elements (``"fe"``) or the
+        exact characteristic-equation modes (``"exact"``).
     alpha : float, optional
         Shaping parameter of the torque-shaped and versine profiles (default: the problem's).
     level : float, optional
@@ -118,13 +121,16 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     if not (isinstance(robustness_points, int) and robustness_points >= 3):
         raise ValueError(f"--robustness-points = {robustness_points!r}: must be an integer "
                          ">= 3 (the factors must bracket 1)")
-    modal = truncate(build_model(prob, elements), modes)
+    if model not in MODEL_KINDS:
+        raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+    modal = modal_model(prob, modes, model, elements)
     profiles = standard_profiles(prob, modal, alpha=alpha)
     notes = []
     if mintime_modes >= 0:
         k = min(mintime_modes, modes)
         m = prob.maneuver
-        opt = solve_min_time(truncate(modal.model, k), m.start, m.angle, m.torque_limit)
+        opt = solve_min_time(modal_model(prob, k, model, elements), m.start, m.angle,
+                             m.torque_limit)
         if opt.certified:
             profiles.append(dataclasses.replace(opt.profile(), name=f"minimum-time ({k} modes)"))
         else:

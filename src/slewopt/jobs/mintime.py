@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from slewopt.jobs.inputs import as_problem
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.spec import Problem
@@ -53,9 +53,11 @@ class MinTime(JobResult):
     def summary(self) -> str:
         """The text ``slewopt mintime`` prints."""
         d = self.data
-        status = "certified optimal (Pontryagin)" if d["certified"] else "NOT certified"
-        lines = [f"{d['problem']}: minimum-time slew, rigid + {d['n_flexible']} flexible modes: "
-                 f"{status}",
+        cert = d["certificate"] or {}
+        status = (f"certified optimal ({cert.get('argument')})" if d["certified"]
+                  else "NOT certified")
+        lines = [f"{d['problem']}: minimum-time slew, rigid + {d['modes']} flexible modes "
+                 f"({d['model']} model): {status}",
                  f"  tf            {d['tf']:.12f} s",
                  f"  rigid tf      {d['tf_rigid']:.12f} s  (bang-bang on the plant's rigid "
                  f"inertia, +{100 * (d['tf'] / d['tf_rigid'] - 1):.4f} %)",
@@ -67,12 +69,15 @@ class MinTime(JobResult):
         if d["switch_times"]:
             times = ", ".join(f"{s:.9f}" for s in d["switch_times"])
             lines.append(f"  switches      {len(d['switch_times'])}: {times}")
-            lines.append(f"  terminal error {d['terminal_error']:.2e} (independent DOP853 "
-                         "re-simulation)")
+            lines.append(f"  terminal error {d['terminal_error']:.2e} (independent "
+                         f"{cert.get('integrator')} propagation)")
         lines += [f"  reason: {r}" for r in d["reasons"]]
+        if not d["certified"]:
+            lines += [f"  tried: {r}" for r in d["tried"]]
         c = d["collocation"]
-        lines.append(f"  solved in {d['solve_seconds']:.2f} s (collocation {c['transcription']}, "
-                     f"{c['n_intervals']} intervals, seed: {d['seed']})")
+        how = ("costate continuation" if c is None else
+               f"collocation {c['transcription']}, {c['n_intervals']} intervals")
+        lines.append(f"  solved in {d['solve_seconds']:.2f} s ({how}, seed: {d['seed']})")
         return "\n".join(lines)
 
     def table(self) -> dict[str, np.ndarray]:
@@ -85,8 +90,9 @@ class MinTime(JobResult):
 
 
 def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
-             elements: int = DEFAULT_ELEMENTS, transcription: str = "trapezoidal",
-             mesh: int | None = None, rate_limit: float | None = None,
+             elements: int = DEFAULT_ELEMENTS, model: str = "fe", method: str = "auto",
+             transcription: str = "trapezoidal", mesh: int | None = None,
+             rate_limit: float | None = None,
              progress: Callable[[str], None] | None = None) -> MinTime:
     """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
 
@@ -98,6 +104,12 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
         Flexible modes of the model (0: the rigid body).
     elements : int
         Finite elements per beam.
+    model : str
+        Modal model: finite elements (``"fe"``) or the exact characteristic-equation modes
+        (``"exact"``); lumped problems are exact either way.
+    method : str
+        ``"auto"`` (costate continuation, falling back to collocation), ``"costate"`` or
+        ``"collocation"``; a rate limit always uses collocation.
     transcription : str
         ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
     mesh : int, optional
@@ -128,14 +140,19 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
         rate = rate_limit * k
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f"--rate-limit = {rate_limit}: must be a finite number > 0")
-    modal = truncate(build_model(prob, elements), modes)
+    if model not in MODEL_KINDS:
+        raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+    if method not in ("auto", "costate", "collocation"):
+        raise ValueError(f"--method = {method!r}: must be one of auto, costate, collocation")
+    modal = modal_model(prob, modes, model, elements)
     res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
                          transcription=TRANSCRIPTIONS[transcription](), mesh=mesh,
-                         rate_limit=rate, progress=progress)
+                         rate_limit=rate, progress=progress,
+                         method="collocation" if rate is not None else method)
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
                                     m.alpha).tf
     d = res.summary()
-    d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha,
+    d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
              rate_limit=None if rate is None else to_display(rate, u.torque),
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",
                     "u_max": "N*m", "rate_limit": f"{u.torque}/s"})

@@ -17,7 +17,7 @@ from slewopt.jobs.inputs import as_problem, gains_si, refuse_rate_limit, with_da
 from slewopt.loop.continuous import closed_loop_matrix
 from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
 from slewopt.loop.laws import Gains
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult, text_table
@@ -117,7 +117,7 @@ def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
 def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              gains: str | Sequence[float] | None = None, alpha: float | None = None,
              umax: float | None = None, ideal: bool = False, seed: int = 0, modes: int = 10,
-             elements: int = DEFAULT_ELEMENTS, duration: float | None = None,
+             elements: int = DEFAULT_ELEMENTS, model: str = "fe", duration: float | None = None,
              band: float = 0.02, damping: float | None = None, plant: str = "linear",
              allow_unstable: bool = False, open_loop: bool = False, no_friction: bool = False,
              impulse: Sequence[str | Sequence[float]] = ()) -> Simulation:
@@ -146,6 +146,9 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         Flexible modes of the plant.
     elements : int
         Finite elements per beam.
+    model : str
+        Modal model of the linear plant: finite elements (``"fe"``) or the exact
+        characteristic-equation modes (``"exact"``).
     duration : float, optional
         Length of the run [s] (default: ``experiment.duration``).
     band : float
@@ -193,7 +196,9 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                                        seed=seed, duration=duration, band_fraction=band)
         modal = result.modal
     else:
-        modal = truncate(build_model(prob, elements), modes)
+        if model not in MODEL_KINDS:
+            raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+        modal = modal_model(prob, modes, model, elements)
         result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
                              seed=seed, duration=duration, band_fraction=band,
                              impulses=impulses, friction=not no_friction, open_loop=open_loop)

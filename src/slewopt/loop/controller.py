@@ -85,6 +85,13 @@ class SampledController:
         self.P_rand = 1 if config.common_noise else batch
         self.chunk = max(1, min(self.K, 2**20 // max(1, self.n_rand * self.P_rand)))
         self.rng = np.random.default_rng(config.seed)
+        seeds = getattr(config, "member_seeds", None)
+        if seeds is not None and len(seeds) != batch:
+            raise ValueError(f"member_seeds: {len(seeds)} seeds for {batch} members")
+        # one generator per member (its noise whatever the batch): a member alone draws its own
+        self.member_rngs = (None if seeds is None else [
+            np.random.default_rng(v)
+            for v in (seeds if member is None else seeds[member:member + 1])])
         self.rand = np.empty((0, self.n_rand, self.P_rand))
         self.rr = np.zeros((self.n_rand, 1))
         self.d = np.zeros(P)
@@ -109,10 +116,13 @@ class SampledController:
                     -cfg.u_max, cfg.u_max)
         if self.n_rand:
             if k % self.chunk == 0:
-                self.rand = self.rng.standard_normal((min(self.chunk, self.K - k), self.n_rand,
-                                                      self.P_rand))
+                size = (min(self.chunk, self.K - k), self.n_rand)
+                self.rand = (self.rng.standard_normal((*size, self.P_rand))
+                             if self.member_rngs is None else
+                             np.stack([g.standard_normal(size) for g in self.member_rngs],
+                                      axis=-1))
             rr = self.rand[k % self.chunk]
-            if self.member is not None and self.P_rand > 1:
+            if self.member is not None and self.P_rand > 1 and self.member_rngs is None:
                 rr = rr[:, self.member:self.member + 1]
             self.rr = rr
             if self.n_d:

@@ -88,6 +88,10 @@ class LoopConfig:
         its row or the batch size). False: each member draws its own (Monte Carlo).
     max_events : int
         Bearing phase changes allowed in one substep before the run is declared chattering.
+    member_seeds : tuple of int, optional
+        One noise seed per member (instead of ``seed``): member ``i`` then sees exactly the
+        noise of a one-member run with ``seed = member_seeds[i]``, whatever the batch (Monte
+        Carlo draws that must not depend on how they are chunked). Not with ``common_noise``.
     """
 
     sample_rate: float = 75.0
@@ -100,8 +104,11 @@ class LoopConfig:
     seed: int = 0
     max_events: int = 50
     common_noise: bool = False
+    member_seeds: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.member_seeds is not None and self.common_noise:
+            raise ValueError("member_seeds: not with common_noise (one realization for all)")
         if not self.sample_rate > 0:
             raise ValueError(f"sample_rate = {self.sample_rate!r}: must be > 0")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
