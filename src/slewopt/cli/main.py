@@ -7,10 +7,10 @@ import sys
 from collections.abc import Sequence
 
 from slewopt import __version__
-from slewopt.cli import check, compare, mintime, modes, simulate, surfaces, tune
+from slewopt.cli import check, compare, frontier, mintime, modes, simulate, surfaces, tune
 from slewopt.problem.errors import ProblemError
 
-COMMANDS = (check, modes, compare, surfaces, mintime, simulate, tune)
+COMMANDS = (check, modes, compare, surfaces, mintime, frontier, simulate, tune)
 
 
 def build_parser() -> argparse.ArgumentParser:

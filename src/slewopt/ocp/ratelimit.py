@@ -39,6 +39,7 @@ Coordinates are scaled inside (positions by the slew, velocities by slew / tf, t
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -57,11 +58,13 @@ from slewopt.ocp.certificate import certify
 
 __all__ = [
     "Arc",
+    "ArcRefinementError",
     "DualCertificate",
     "RateLimitedResult",
     "RateLimitedSystem",
     "dual_certificate",
     "grid_rate_limited",
+    "optimize_arcs",
     "refine_arcs",
     "rigid_rate_limited_time",
     "solve_rate_limited",
@@ -159,6 +162,23 @@ class RateLimitedSystem:
         z0 = scale * np.concatenate([x0, [0.0]])
         zf = scale * np.concatenate([xf, [0.0]])
         return cls(As, e, z0, zf, rate / u_max, scale, float(u_max))
+
+    @classmethod
+    def plain(cls, A: Array, B: Array, x0: Array, xf: Array, u_max: float,
+              tf_scale: float) -> RateLimitedSystem:
+        """The bang-bang problem ``x' = A x + B u``, ``|u| <= u_max`` in the same scaled form
+        (no torque state; the arcs' values are ``+-1`` and ``rate`` is 1), so that
+        :func:`optimize_arcs` finds its fastest switch times for a given switch count."""
+        A = np.asarray(A, float)
+        b = np.asarray(B, float).reshape(-1)
+        n = A.shape[0]
+        x0 = np.asarray(x0, float)
+        xf = np.asarray(xf, float)
+        k = n // 2
+        d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
+        scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d)])
+        As = scale[:, None] * A / scale[None, :]
+        return cls(As, scale * b * u_max, scale * x0, scale * xf, 1.0, scale, float(u_max))
 
     @property
     def n(self) -> int:
@@ -503,7 +523,7 @@ def optimize_arcs(sys: RateLimitedSystem, arcs: Sequence[Arc], *,
         L = np.tril(np.ones((m, m)), -1) * vals[None, :]  # u at the start of each arc
         if m > n_eq:
             res = scipy.optimize.minimize(
-                lambda d: float(np.sum(d)), d0, jac=lambda d: np.ones(m), method="SLSQP",
+                lambda d: float(np.sum(d)), d0, jac=lambda d: np.ones(d.size), method="SLSQP",
                 constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}] + ([
                     {"type": "ineq", "fun": lambda d, L=L: 1.0 - np.abs(L @ d)[1:],
                      "jac": lambda d, L=L: -np.sign(L @ d)[1:, None] * L[1:]}]
@@ -613,7 +633,7 @@ def _abs_integral(fun: Callable[[float], float], integ: Callable[[float, float],
     for i in np.flatnonzero(np.sign(fs[:-1]) * np.sign(fs[1:]) < 0):
         cuts.append(scipy.optimize.brentq(fun, ts[i], ts[i + 1], xtol=1e-15 * max(c, 1.0)))
     cuts.append(c)
-    return float(sum(abs(integ(x, y)) for x, y in zip(cuts[:-1], cuts[1:], strict=True)))
+    return float(sum(abs(integ(x, y)) for x, y in itertools.pairwise(cuts)))
 
 
 def dual_certificate(sys: RateLimitedSystem, arcs: Sequence[Arc], lam: Array | None = None,
@@ -878,7 +898,7 @@ def solve_rate_limited(
     seconds = time.perf_counter() - t_start
     if best is None:
         raise RuntimeError("rate-limited minimum time: no candidate; " + "; ".join(reasons))
-    certified, method, gap, why, arcs, lower, term, umax_seen = best
+    certified, method, gap, _, arcs, lower, term, umax_seen = best
     if certified:
         reasons = []
     else:
