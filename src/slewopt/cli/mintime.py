@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
@@ -23,7 +24,10 @@ def register(sub) -> None:
     p.add_argument("--mesh", type=int, default=None, metavar="N",
                    help="collocation intervals (default: scaled to the highest mode)")
     p.add_argument("--rate-limit", type=float, default=None, metavar="R",
-                   help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s")
+                   help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s "
+                   "(default: the file's maneuver.torque_rate_limit, if any); solved to exact "
+                   "switch times and certified")
+    mintime_variants.add_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
     p.add_argument("--save", metavar="STEM", help="write STEM.json (summary) and STEM.npz "
@@ -42,6 +46,9 @@ def run(args) -> int:
     rate = None if args.rate_limit is None else args.rate_limit / to_display(1.0, u.torque)
     if rate is not None and not rate > 0:
         raise ValueError(f"--rate-limit = {args.rate_limit}: must be > 0")
+
+    if mintime_variants.wants_variant(args, problem):
+        return mintime_variants.run_variant(args, problem, modal, rate)
 
     def progress(msg: str) -> None:
         print(f"[mintime] {msg}", file=sys.stderr, flush=True)
