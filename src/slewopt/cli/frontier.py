@@ -44,12 +44,8 @@ def run(args) -> int:
     m = problem.maneuver
     unit = problem.units.torque
     per = to_display(1.0, unit)  # SI torque -> problem unit
-    modal = truncate(build_model(problem, args.elements), args.modes)
-    inertia = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
-    if args.rates is None:
-        fam = shaped_family(m.angle, m.torque_limit, inertia, DEFAULT_ALPHAS)
-        rates = [p.max_rate for p in fam if p.name == "torque-shaped"]
-    else:
+    rates = None
+    if args.rates is not None:
         try:
             given = [float(x) for x in args.rates.split(",") if x.strip()]
         except ValueError:
@@ -60,6 +56,11 @@ def run(args) -> int:
             raise ValueError(f"--rates = {args.rates!r}: every rate must be a finite number > 0 "
                              f"[{unit}/s]")
         rates = [x / per for x in given]
+    modal = truncate(build_model(problem, args.elements), args.modes)
+    inertia = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
+    if rates is None:
+        fam = shaped_family(m.angle, m.torque_limit, inertia, DEFAULT_ALPHAS)
+        rates = [p.max_rate for p in fam if p.name == "torque-shaped"]
 
     def progress(msg: str) -> None:
         print(f"[frontier] {msg}", file=sys.stderr, flush=True)
