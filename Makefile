@@ -23,6 +23,7 @@ test: $(BIN)/slewopt
 	$(BIN)/python -m pytest -q
 
 bench: $(BIN)/slewopt
+	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	$(BIN)/python bench/bench_model.py
 	$(BIN)/python bench/bench_surfaces.py
 	$(BIN)/python bench/bench_mintime.py 20
