@@ -39,7 +39,6 @@ Coordinates are scaled inside (positions by the slew, velocities by slew / tf, t
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -53,19 +52,23 @@ import scipy.sparse
 from numpy.typing import NDArray
 
 from slewopt.model.modal import ModalModel
+from slewopt.ocp.arcs import (
+    Arc,
+    ArcRefinementError,
+    RateLimitedSystem,
+    flow,
+    optimize_arcs,
+    refine_arcs,
+    single_threaded_blas,
+)
 from slewopt.ocp.bangbang import BangBang
 from slewopt.ocp.certificate import certify
+from slewopt.ocp.duality import dual_certificate
 
 __all__ = [
-    "Arc",
-    "ArcRefinementError",
-    "DualCertificate",
+    "GridRateLimited",
     "RateLimitedResult",
-    "RateLimitedSystem",
-    "dual_certificate",
     "grid_rate_limited",
-    "optimize_arcs",
-    "refine_arcs",
     "rigid_rate_limited_time",
     "solve_rate_limited",
 ]
@@ -108,95 +111,6 @@ def rigid_rate_limited_time(angle: float, u_max: float, rate: float, inertia: fl
 
 
 # --------------------------------------------------------------------------------------------
-# The augmented system in scaled coordinates
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class RateLimitedSystem:
-    """``z = (x, u)`` scaled: ``z_s = S z``; ``z_s' = A z_s + b v_s``, ``|v_s| <= rate``,
-    ``|u_s| <= 1``, ``v = u_max v_s``.
-
-    Attributes
-    ----------
-    A : ndarray, shape (n + 1, n + 1)
-    b : ndarray, shape (n + 1,)
-        ``e_u`` (the last coordinate is the scaled torque).
-    z0, zf : ndarray
-        Scaled boundary states.
-    rate : float
-        Scaled rate bound ``r / u_max`` [1/s].
-    scale : ndarray
-        Diagonal of ``S``.
-    u_max : float
-        Torque bound (SI).
-    """
-
-    A: Array
-    b: Array
-    z0: Array
-    zf: Array
-    rate: float
-    scale: Array
-    u_max: float
-
-    @classmethod
-    def build(cls, A: Array, B: Array, x0: Array, xf: Array, u_max: float, rate: float,
-              tf_scale: float) -> RateLimitedSystem:
-        """Augment ``x' = A x + B u`` (states ``(positions, velocities)``) with the torque."""
-        A = np.asarray(A, float)
-        b = np.asarray(B, float).reshape(-1)
-        n = A.shape[0]
-        x0 = np.asarray(x0, float)
-        xf = np.asarray(xf, float)
-        k = n // 2
-        d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
-        scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d),
-                                [1.0 / u_max]])
-        Aa = np.zeros((n + 1, n + 1))
-        Aa[:n, :n] = A
-        Aa[:n, n] = b
-        As = scale[:, None] * Aa / scale[None, :]
-        e = np.zeros(n + 1)
-        e[-1] = 1.0
-        z0 = scale * np.concatenate([x0, [0.0]])
-        zf = scale * np.concatenate([xf, [0.0]])
-        return cls(As, e, z0, zf, rate / u_max, scale, float(u_max))
-
-    @classmethod
-    def plain(cls, A: Array, B: Array, x0: Array, xf: Array, u_max: float,
-              tf_scale: float) -> RateLimitedSystem:
-        """The bang-bang problem ``x' = A x + B u``, ``|u| <= u_max`` in the same scaled form
-        (no torque state; the arcs' values are ``+-1`` and ``rate`` is 1), so that
-        :func:`optimize_arcs` finds its fastest switch times for a given switch count."""
-        A = np.asarray(A, float)
-        b = np.asarray(B, float).reshape(-1)
-        n = A.shape[0]
-        x0 = np.asarray(x0, float)
-        xf = np.asarray(xf, float)
-        k = n // 2
-        d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
-        scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d)])
-        As = scale[:, None] * A / scale[None, :]
-        return cls(As, scale * b * u_max, scale * x0, scale * xf, 1.0, scale, float(u_max))
-
-    @property
-    def n(self) -> int:
-        """Augmented state dimension."""
-        return self.A.shape[0]
-
-
-def _flow(A: Array, b: Array, h: float, v: float) -> tuple[Array, Array]:
-    """``(Phi, gamma)``: ``z(h) = Phi z(0) + gamma`` under constant ``v``."""
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = A * h
-    M[:n, n] = b * (v * h)
-    E = scipy.linalg.expm(M)
-    return E[:n, :n], E[:n, n]
-
-
-# --------------------------------------------------------------------------------------------
 # Step 1: fine-grid linear program
 # --------------------------------------------------------------------------------------------
 
@@ -227,7 +141,7 @@ def _grid_reach(sys: RateLimitedSystem, T: float, m: int) -> tuple[float, Array]
     """Largest ``s`` with ``z(T) = z0 + s (zf - z0)`` on the grid, and the grid control."""
     n = sys.n
     h = T / m
-    Phi, gam = _flow(sys.A, sys.b, h, 1.0)
+    Phi, gam = flow(sys.A, sys.b, h, 1.0)
     G = np.empty((n, m))
     G[:, m - 1] = gam
     for j in range(m - 2, -1, -1):
@@ -306,18 +220,6 @@ def grid_rate_limited(sys: RateLimitedSystem, tf_guess: float, n_steps: int = 10
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Arc:
-    """One arc of the torque-rate control: ``v = value`` for ``duration`` seconds.
-
-    ``value`` is ``+rate``, ``-rate`` (ramps) or 0 (a hold, at ``u = hold * u_max``).
-    """
-
-    value: float
-    duration: float
-    hold: int = 0
-
-
 def _arcs_from_grid(v: Array, T: float, rate: float, tol: float = 1e-6) -> list[Arc]:
     """Ramps and holds of a grid control (intermediate steps split between their neighbours)."""
     m = v.size
@@ -368,350 +270,6 @@ def _arcs_from_grid(v: Array, T: float, rate: float, tol: float = 1e-6) -> list[
             arcs.append(Arc(c * rate, dur))
             level += c * rate * dur
     return arcs
-
-
-# --------------------------------------------------------------------------------------------
-# Step 3: Newton on the arc durations
-# --------------------------------------------------------------------------------------------
-
-
-class ArcRefinementError(RuntimeError):
-    """The arc-duration Newton solve failed (an arc vanished or no convergence)."""
-
-
-def _flows(A: Array, b: Array, hs: Array, vs: Array) -> tuple[Array, Array]:
-    """:func:`_flow` of many arcs in one batched matrix exponential."""
-    n = A.shape[0]
-    M = np.zeros((hs.size, n + 1, n + 1))
-    M[:, :n, :n] = A[None] * hs[:, None, None]
-    M[:, :n, n] = b[None] * (vs * hs)[:, None]
-    E = scipy.linalg.expm(M)
-    return E[:, :n, :n], E[:, :n, n]
-
-
-def _propagate_arcs(sys: RateLimitedSystem, arcs: Sequence[Arc], d: Array):
-    Phis, gams = _flows(sys.A, sys.b, np.asarray(d, float),
-                        np.array([a.value for a in arcs], float))
-    z = np.array(sys.z0)
-    zs, maps = [z], []
-    for Phi, gam in zip(Phis, gams, strict=True):
-        z = Phi @ z + gam
-        maps.append(Phi)
-        zs.append(z)
-    return zs, maps
-
-
-def _residual_and_jacobian(sys: RateLimitedSystem, arcs: Sequence[Arc], d: Array):
-    zs, maps = _propagate_arcs(sys, arcs, d)
-    holds = [i for i, a in enumerate(arcs) if a.value == 0.0]
-    vals = np.array([a.value for a in arcs])
-    r_term = zs[-1] - sys.zf
-    r_hold = np.array([vals[:i] @ d[:i] - arcs[i].hold for i in holds])
-    n, m = sys.n, len(arcs)
-    J = np.zeros((n + len(holds), m))
-    P = np.eye(n)
-    for k in range(m - 1, -1, -1):
-        J[:n, k] = P @ (sys.A @ zs[k + 1] + sys.b * vals[k])
-        P = P @ maps[k]
-    for row, i in enumerate(holds):
-        J[n + row, :i] = vals[:i]
-    return np.concatenate([r_term, r_hold]), J
-
-
-def refine_arcs(sys: RateLimitedSystem, arcs: Sequence[Arc], *, tol: float = 1e-13,
-                max_iter: int = 60, min_arc: float = 1e-10) -> tuple[list[Arc], float, int]:
-    """Solve for the arc durations: ``z(tf) = z_f`` and ``u = +-1`` (scaled) at each hold's entry.
-
-    Damped Gauss-Newton (least squares when not square) on the exact map; durations are kept
-    positive by halving the step. A duration that wants to vanish is removed (its neighbours
-    merged when equal) and the solve continues; the structure returned may therefore have fewer
-    arcs than the guess.
-
-    Returns
-    -------
-    arcs : list of Arc
-        The refined arcs.
-    residual : float
-        Final residual norm (scaled, relative).
-    iterations : int
-
-    Raises
-    ------
-    ArcRefinementError
-        On no convergence.
-    """
-    arcs = list(arcs)
-    d = np.array([a.duration for a in arcs])
-    it = 0
-    while True:
-        res, J = _residual_and_jacobian(sys, arcs, d)
-        rn = float(np.linalg.norm(res))
-        if rn <= tol:
-            break
-        if it >= max_iter:
-            raise ArcRefinementError(f"arc refinement did not converge in {max_iter} iterations "
-                                     f"(residual {rn:.2e}, {len(arcs)} arcs)")
-        it += 1
-        T = float(d.sum())
-        step = -np.linalg.lstsq(J, res, rcond=None)[0]
-        alpha = 1.0
-        accepted = False
-        while alpha > 2.0**-30:
-            dn = d + alpha * step
-            if np.all(dn > min_arc * T):
-                rn_new = float(np.linalg.norm(_residual_and_jacobian(sys, arcs, dn)[0]))
-                if rn_new < rn:
-                    accepted = True
-                    break
-            alpha *= 0.5
-        if accepted:
-            if rn - rn_new <= 1e-14 * rn and rn <= 1e3 * tol:
-                d = dn
-                break
-            d = dn
-            continue
-        # the full step drives some arc to zero: drop the one that shrinks fastest
-        shrink = np.where(step < 0, -d / np.minimum(step, -1e-300), np.inf)
-        k = int(np.argmin(shrink))
-        if not np.isfinite(shrink[k]) or len(arcs) <= 2:
-            raise ArcRefinementError(f"arc refinement stalled at residual {rn:.2e} "
-                                     f"({len(arcs)} arcs)")
-        arcs, d = _drop_arc(arcs, d, k)
-    out = [Arc(a.value, float(x), a.hold) for a, x in zip(arcs, d, strict=True)]
-    return out, rn, it
-
-
-def optimize_arcs(sys: RateLimitedSystem, arcs: Sequence[Arc], *,
-                  min_arc: float = 1e-9, bound_torque: bool = False) -> tuple[list[Arc], Array]:
-    """Minimize ``tf = sum of the durations`` over the arcs' durations, subject to the terminal
-    state and the hold entries (SLSQP with the exact Jacobian), then drop vanished arcs and
-    polish feasibility with :func:`refine_arcs`. ``bound_torque`` adds ``|u| <= u_max`` at the
-    arcs' ends as inequalities (for guesses far from feasible).
-
-    When the structure has more arcs than equations the durations are not fixed by the
-    equations alone; this finds the fastest member of the family.
-
-    Returns
-    -------
-    arcs : list of Arc
-    multipliers : ndarray
-        Least-squares KKT multipliers ``nu`` of ``grad tf = J^T nu`` at the result; the first
-        ``n`` are the terminal costate ``lambda`` (up to sign).
-    """
-    arcs = list(arcs)
-    for _ in range(len(arcs)):
-        d0 = np.array([a.duration for a in arcs])
-        m = d0.size
-
-        cache: dict[bytes, tuple[Array, Array]] = {}
-
-        def both(d, arcs=arcs, cache=cache):
-            key = np.asarray(d, float).tobytes()
-            if key not in cache:
-                cache.clear()
-                cache[key] = _residual_and_jacobian(sys, arcs, d)
-            return cache[key]
-
-        def cons(d, both=both):
-            return both(d)[0]
-
-        def cons_jac(d, both=both):
-            return both(d)[1]
-
-        n_eq = cons(d0).size
-        vals = np.array([a.value for a in arcs])
-        L = np.tril(np.ones((m, m)), -1) * vals[None, :]  # u at the start of each arc
-        if m > n_eq:
-            res = scipy.optimize.minimize(
-                lambda d: float(np.sum(d)), d0, jac=lambda d: np.ones(d.size), method="SLSQP",
-                constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}] + ([
-                    {"type": "ineq", "fun": lambda d, L=L: 1.0 - np.abs(L @ d)[1:],
-                     "jac": lambda d, L=L: -np.sign(L @ d)[1:, None] * L[1:]}]
-                    if bound_torque else []),
-                bounds=[(0.0, None)] * m, options={"ftol": 1e-15, "maxiter": 200},
-            )
-            d = np.asarray(res.x, float)
-        else:
-            d = d0
-        T = float(d.sum())
-        small = np.flatnonzero(d <= 1e-7 * T)
-        if small.size:
-            arcs, _ = _drop_arc(arcs, d, int(small[0]))
-            continue
-        arcs = [Arc(a.value, float(x), a.hold) for a, x in zip(arcs, d, strict=True)]
-        arcs, _, _ = refine_arcs(sys, arcs, min_arc=min_arc)
-        d = np.array([a.duration for a in arcs])
-        _, J = _residual_and_jacobian(sys, arcs, d)
-        nu = np.linalg.lstsq(J.T, np.ones(d.size), rcond=None)[0]
-        return arcs, nu
-    raise ArcRefinementError("arc optimization removed every arc")
-
-
-def _drop_arc(arcs: list[Arc], d: Array, k: int) -> tuple[list[Arc], Array]:
-    arcs = arcs[:k] + arcs[k + 1:]
-    d = np.delete(d, k)
-    if 0 < k < len(arcs) and arcs[k - 1].value == arcs[k].value and arcs[k].value != 0.0:
-        d[k - 1] += d[k]
-        arcs = arcs[:k] + arcs[k + 1:]
-        d = np.delete(d, k)
-    return arcs, d
-
-
-# --------------------------------------------------------------------------------------------
-# Step 4: certificate by weak duality
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class DualCertificate:
-    """Weak-duality certificate of a rate-limited minimum time (see the module docstring).
-
-    Attributes
-    ----------
-    lower_bound : float
-        Proven lower bound of the minimum time [s] (``-inf`` when no bound was proven).
-    relative_gap : float
-        ``(tf - lower_bound) / tf``.
-    dual_value : float
-        ``r int |g - M| + u_max int |m|`` at the candidate's ``tf`` (scaled units).
-    primal_value : float
-        ``lambda^T (z_f - z_0)``; weak duality gives ``dual_value >= primal_value``.
-    costate : ndarray
-        ``lambda`` (scaled coordinates).
-    """
-
-    lower_bound: float
-    relative_gap: float
-    dual_value: float
-    primal_value: float
-    costate: Array = field(repr=False)
-
-
-def _expm_aug(A: Array, b: Array, tau: float) -> tuple[Array, Array]:
-    """``expm(A tau)`` and ``int_0^tau expm(A s) b ds``."""
-    return _flow(A, b, tau, 1.0)
-
-
-def _costate(sys: RateLimitedSystem, arcs: Sequence[Arc]) -> Array:
-    """``lambda`` from the switch and junction conditions (least squares), ``lambda^T d = 1``."""
-    edges = np.concatenate([[0.0], np.cumsum([a.duration for a in arcs])])
-    T = edges[-1]
-
-    def ge(t: float) -> Array:  # g(t) = lambda^T ge(t)
-        return scipy.linalg.expm(sys.A * (T - t)) @ sys.b
-
-    rows = []
-    holds = [i for i, a in enumerate(arcs) if a.value == 0.0]
-    # M on each inter-hold interval: g(entry of the next hold), 0 after the last
-    for i in range(1, len(arcs)):
-        a, c = arcs[i - 1], arcs[i]
-        t = edges[i]
-        if a.value != 0.0 and c.value != 0.0:  # ramp switch: g(t) = M
-            nxt = next((j for j in holds if j >= i), None)
-            rows.append(ge(t) - (ge(edges[nxt]) if nxt is not None else 0.0))
-        elif a.value == 0.0:  # hold exit: g(t) = M after
-            nxt = next((j for j in holds if j > i - 1), None)
-            rows.append(ge(t) - (ge(edges[nxt]) if nxt is not None else 0.0))
-    rows.append(sys.zf - sys.z0)
-    Mat = np.array(rows)
-    rhs = np.zeros(len(rows))
-    rhs[-1] = 1.0
-    lam, *_ = np.linalg.lstsq(Mat, rhs, rcond=None)
-    return lam
-
-
-def _abs_integral(fun: Callable[[float], float], integ: Callable[[float, float], float],
-                  a: float, c: float, n: int = 64,
-                  vec: Callable[[Array], Array] | None = None) -> float:
-    """``int_a^c |f|`` with the sign changes of ``f`` located (exact integrals between);
-    ``vec`` evaluates ``f`` on an array of times at once."""
-    if c <= a:
-        return 0.0
-    ts = np.linspace(a, c, n + 1)
-    fs = vec(ts) if vec is not None else np.array([fun(t) for t in ts])
-    cuts = [a]
-    for i in np.flatnonzero(np.sign(fs[:-1]) * np.sign(fs[1:]) < 0):
-        cuts.append(scipy.optimize.brentq(fun, ts[i], ts[i + 1], xtol=1e-15 * max(c, 1.0)))
-    cuts.append(c)
-    return float(sum(abs(integ(x, y)) for x, y in itertools.pairwise(cuts)))
-
-
-def dual_certificate(sys: RateLimitedSystem, arcs: Sequence[Arc], lam: Array | None = None,
-                     *, rel_margin: float = 1e-11) -> DualCertificate:
-    """Lower bound on the minimum time by weak duality with the candidate's multipliers.
-
-    Parameters
-    ----------
-    sys : RateLimitedSystem
-    arcs : sequence of Arc
-        The candidate (feasible, reaching the target).
-    lam : ndarray, optional
-        Terminal multiplier (default: from the switch and junction conditions).
-    rel_margin : float
-        Relative allowance for round-off in the dual value.
-
-    Returns
-    -------
-    DualCertificate
-    """
-    lam = _costate(sys, arcs) if lam is None else np.asarray(lam, float)
-    if lam @ (sys.zf - sys.z0) < 0:
-        lam = -lam
-    edges = np.concatenate([[0.0], np.cumsum([a.duration for a in arcs])])
-    T = float(edges[-1])
-    A, b = sys.A, sys.b
-
-    def g(t: float) -> float:
-        return float(lam @ (scipy.linalg.expm(A * (T - t)) @ b))
-
-    def gd(t: float) -> float:
-        return float(-lam @ (A @ (scipy.linalg.expm(A * (T - t)) @ b)))
-
-    def g_vec(ts: Array) -> Array:
-        E = scipy.linalg.expm(A[None] * (T - ts)[:, None, None])
-        return (E @ b) @ lam
-
-    def gd_vec(ts: Array) -> Array:
-        E = scipy.linalg.expm(A[None] * (T - ts)[:, None, None])
-        return -(E @ b) @ (A.T @ lam)
-
-    def int_g(x: float, y: float) -> float:  # int_x^y g = lam^T (Psi(T - x) - Psi(T - y))
-        return float(lam @ (_expm_aug(A, b, T - x)[1] - _expm_aug(A, b, T - y)[1]))
-
-    holds = [i for i, a in enumerate(arcs) if a.value == 0.0]
-    Mc = np.zeros(len(arcs))  # M on each ramp arc (constant there)
-    for i, a in enumerate(arcs):
-        if a.value != 0.0:
-            nxt = next((j for j in holds if j > i), None)
-            Mc[i] = g(edges[nxt]) if nxt is not None else 0.0
-    ramp = 0.0
-    for i, a in enumerate(arcs):
-        if a.value == 0.0:
-            continue
-        c0 = Mc[i]
-        ramp += _abs_integral(lambda t, c0=c0: g(t) - c0,
-                              lambda x, y, c0=c0: int_g(x, y) - c0 * (y - x),
-                              edges[i], edges[i + 1], vec=lambda ts, c0=c0: g_vec(ts) - c0)
-    tv = 0.0  # int |m|: total variation of g on the holds plus the jumps of M
-    for i in holds:
-        tv += _abs_integral(gd, lambda x, y: g(y) - g(x), edges[i], edges[i + 1], vec=gd_vec)
-        nxt_ramp_M = Mc[i + 1] if i + 1 < len(arcs) else 0.0
-        tv += abs(g(edges[i + 1]) - nxt_ramp_M)  # jump of M at the exit (0 at a regular exit)
-    dual = sys.rate * ramp + tv
-    primal = float(lam @ (sys.zf - sys.z0))
-    excess = max(dual - primal, 0.0) + rel_margin * abs(dual)
-    # shifted multipliers: D(tf - Delta) = dual - r int_0^Delta |g - M| (the first arc is a ramp)
-    c0 = Mc[0]
-
-    def lost(delta: float) -> float:
-        return sys.rate * _abs_integral(lambda t: g(t) - c0,
-                                        lambda x, y: int_g(x, y) - c0 * (y - x),
-                                        0.0, delta, n=8, vec=lambda ts: g_vec(ts) - c0) - excess
-
-    if primal <= 0 or lost(edges[1]) <= 0:
-        return DualCertificate(-math.inf, math.inf, dual, primal, lam)
-    delta = scipy.optimize.brentq(lost, 0.0, edges[1], xtol=1e-16 * T, rtol=1e-12)
-    return DualCertificate(T - delta, delta / T, dual, primal, lam)
 
 
 # --------------------------------------------------------------------------------------------
@@ -820,7 +378,7 @@ def _pontryagin(sys: RateLimitedSystem, arcs: Sequence[Arc]) -> tuple[bool, list
     return cert.certified, list(cert.reasons)
 
 
-def solve_rate_limited(
+def _solve_rate_limited(
     modal: ModalModel,
     start: float,
     angle: float,
@@ -946,3 +504,11 @@ def _assess(sys: RateLimitedSystem, arcs: list[Arc], tf_rigid: float, gap_tol: f
         else:
             why.extend(f"Pontryagin: {r}" for r in pwhy)
     return not why, method, gap, why, arcs, lower, term, u_peak
+
+
+def solve_rate_limited(*args, **kwargs):
+    with single_threaded_blas():
+        return _solve_rate_limited(*args, **kwargs)
+
+
+solve_rate_limited.__doc__ = _solve_rate_limited.__doc__

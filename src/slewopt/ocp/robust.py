@@ -30,11 +30,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slewopt.model.modal import ModalModel
+from slewopt.ocp.arcs import (
+    Arc,
+    ArcRefinementError,
+    RateLimitedSystem,
+    optimize_arcs,
+    single_threaded_blas,
+)
 from slewopt.ocp.bangbang import BangBang
 from slewopt.ocp.certificate import certify
 from slewopt.ocp.gridlp import lp_min_time
 from slewopt.ocp.problem import double_integrator_min_time
-from slewopt.ocp.ratelimit import Arc, ArcRefinementError, RateLimitedSystem, optimize_arcs
 from slewopt.ocp.result import MinTimeProfile
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
 from slewopt.references.compare import frequency_robustness
@@ -285,7 +291,7 @@ def robustness_band(modal: ModalModel, profile, level: float,
     return float(band[0]), float(band[1])
 
 
-def solve_robust(
+def _solve_robust(
     modal: ModalModel,
     start: float,
     angle: float,
@@ -359,3 +365,11 @@ def solve_robust(
         solve_seconds=seconds, n_flexible=modal.n_modes - 1, seed=seed,
     )
 
+
+
+def solve_robust(*args, **kwargs):
+    with single_threaded_blas():
+        return _solve_robust(*args, **kwargs)
+
+
+solve_robust.__doc__ = _solve_robust.__doc__
