@@ -9,7 +9,6 @@ from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.ocp.frontier import plot_frontier, shaped_family, solve_frontier
 from slewopt.problem.units import to_display
 
-PLOT_FORMATS = ("png", "pdf", "svg")
 DEFAULT_ALPHAS = (0.24, 0.2, 0.15, 0.1, 0.05, 0.02)
 
 
@@ -27,17 +26,13 @@ def register(sub) -> None:
                    "the max rates of the torque-shaped profiles at alpha = "
                    + ", ".join(f"{a:g}" for a in DEFAULT_ALPHAS) + ")")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="save the figure (PNG, PDF, SVG)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="save the figure (format from the extension: png, pdf, svg, ...)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     """Solve the frontier and print it (text or JSON)."""
-    if args.plot is not None:
-        ext = args.plot.rsplit(".", 1)[-1].lower() if "." in args.plot else ""
-        if ext not in PLOT_FORMATS:
-            raise ValueError(f"--plot = {args.plot!r}: the file name must end in one of "
-                             f"{', '.join('.' + f for f in PLOT_FORMATS)}")
     if args.modes < 0:
         raise ValueError(f"--modes = {args.modes}: must be >= 0")
     problem = load(args)
