@@ -11,8 +11,9 @@ Problems of the default structure, in the same process:
 Peers, each refined (mesh doubled from 50) until it has used ``BUDGET`` seconds on a problem:
 
 * **Opti**: a trapezoidal transcription written directly with CasADi Opti and IPOPT;
-* **rockit** (``rockit-meco``, the ``bench`` extra): multiple shooting (one RK4 step per
-  interval) on the same linear modal model, free final time.
+* **rockit** (``rockit-meco``, the ``bench`` extra): multiple shooting (RK4, enough steps per
+  interval for ``omega h <= 0.5`` on the fastest mode) on the same linear modal model, free
+  final time.
 
 Printed side by side: slewopt's time, tf and certificate; for each peer the finest mesh reached
 within the budget, the relative error of its tf against slewopt's certified tf, and the time it
@@ -105,7 +106,10 @@ def rockit_shooting(A, B, x0, xf, u_max, rate, n: int, tf_guess: float) -> float
     ocp.subject_to(ocp.T >= 0.1 * tf_guess)
     ocp.add_objective(ocp.T)
     ocp.solver("ipopt", {"print_time": False, **{f"ipopt.{k}": v for k, v in IPOPT.items()}})
-    ocp.method(MultipleShooting(N=n, M=1, intg="rk"))
+    # RK4 steps per interval so that the fastest mode gets omega h <= 0.5 (stable, accurate)
+    omega = float(np.max(np.abs(np.linalg.eigvals(A))))
+    steps = max(1, int(np.ceil(omega * tf_guess / (0.5 * n))))
+    ocp.method(MultipleShooting(N=n, M=steps, intg="rk"))
     Xg, Ug = _guess(x0, xf, n, u_max, rate)
     ocp.set_initial(x, Xg)
     ocp.set_initial(u, Ug)
