@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import sys
 
+from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
-from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import TRANSCRIPTIONS
+from slewopt.problem.units import to_display
 
 __all__ = ["register", "run"]
 
@@ -31,7 +33,9 @@ def register(sub) -> None:
                    help="collocation intervals (default: scaled to the highest mode)")
     p.add_argument("--rate-limit", type=float, default=None, metavar="R",
                    help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s "
-                   "(default: the problem's maneuver.torque_rate_limit, else none)")
+                   "(default: the file's maneuver.torque_rate_limit, if any); solved to exact "
+                   "switch times and certified")
+    mintime_variants.add_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
     p.add_argument("--save", metavar="STEM", help="write STEM.json (summary) and STEM.npz "
@@ -41,11 +45,21 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Solve and print the result (text or JSON)."""
+    problem = load(args)
+    if mintime_variants.wants_variant(args, problem):  # rate-limited or robust: their solver
+        if args.modes < 0:
+            raise ValueError(f"--modes = {args.modes}: must be >= 0")
+        modal = modal_model(problem, args.modes, args.model, args.elements)
+        per = to_display(1.0, problem.units.torque)
+        rate = None if args.rate_limit is None else args.rate_limit / per
+        if rate is not None and not rate > 0:
+            raise ValueError(f"--rate-limit = {args.rate_limit}: must be > 0")
+        return mintime_variants.run_variant(args, problem, modal, rate)
 
     def progress(msg: str) -> None:
         print(f"[mintime] {msg}", file=sys.stderr, flush=True)
 
-    res = min_time(load(args), args.modes, elements=args.elements, model=args.model,
+    res = min_time(problem, args.modes, elements=args.elements, model=args.model,
                    method=args.method, transcription=args.transcription, mesh=args.mesh,
                    rate_limit=args.rate_limit, progress=progress)
     if args.plot:
