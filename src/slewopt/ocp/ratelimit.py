@@ -512,3 +512,4 @@ def solve_rate_limited(*args, **kwargs):
 
 
 solve_rate_limited.__doc__ = _solve_rate_limited.__doc__
+solve_rate_limited.__wrapped__ = _solve_rate_limited  # its signature, for inspect and help()

@@ -373,3 +373,4 @@ def solve_robust(*args, **kwargs):
 
 
 solve_robust.__doc__ = _solve_robust.__doc__
+solve_robust.__wrapped__ = _solve_robust  # its signature, for inspect and help()
