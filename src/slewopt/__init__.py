@@ -15,8 +15,7 @@ command line, and returns a result with ``summary()``, ``to_dict()``, ``save()``
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from slewopt._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -34,13 +33,4 @@ _FRONT_DOOR = {
 __all__ = ["__version__", *_FRONT_DOOR]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _FRONT_DOOR:
-        value = getattr(importlib.import_module(_FRONT_DOOR[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'slewopt' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _FRONT_DOOR, globals())

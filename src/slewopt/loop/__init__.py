@@ -8,8 +8,7 @@ light): ``from slewopt.loop import simulate_loop``.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from slewopt._lazy import lazy_exports
 
 _HOME = {
     "BatchSteps": "slewopt.loop.plant",
@@ -72,13 +71,4 @@ _HOME = {
 __all__ = sorted(_HOME)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _HOME:
-        value = getattr(importlib.import_module(_HOME[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _HOME, globals())

@@ -5,8 +5,7 @@ Every public name of the package's modules, imported on first use."""
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from slewopt._lazy import lazy_exports
 
 _HOME = {
     "Axis": "slewopt.sweep.spec",
@@ -53,13 +52,4 @@ _HOME = {
 __all__ = sorted(_HOME)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _HOME:
-        value = getattr(importlib.import_module(_HOME[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _HOME, globals())
