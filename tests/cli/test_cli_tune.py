@@ -27,7 +27,7 @@ def test_shape_search_with_mu_bound_and_robust_corners(capsys, tmp_path, two_mas
     assert code == 0
     d = json.loads(capsys.readouterr().out)
     assert 0 <= d["alpha"] <= 0.24 and 0.4 <= d["u_max"] <= 1.0
-    assert d["metrics"]["maneuver_time_s"] > 0 and "mu_max_deg_s" in d["metrics"]
+    assert d["metrics"]["maneuver_time_s"] > 0 and "mu_max" in d["metrics"]
     assert len(d["pareto_robust"]) >= 1
     with open(f"{stem}.csv", encoding="utf-8") as fh:
         rows = list(csv.reader(line for line in fh if not line.startswith("#")))
@@ -69,7 +69,7 @@ def test_problem_file_constraints_apply_unless_overridden(capsys, tmp_path):
             "1", "--json"]
     d = _run_json(capsys, base)
     assert d["objective"]["name"] == "itae"
-    over = d["metrics"]["overshoot_deg"]  # in the problem's length unit (m) for translation
+    over = d["metrics"]["overshoot"]  # in the problem's length unit (m) for translation
     assert over > 1e-3 and "overshoot" in d["binding"]  # the file's 1 mm binds
     assert _run_json(capsys, [*base, "--no-constraints"])["binding"] == []
     # the flag is in the problem's unit (m here): a bound above the overshoot is met
@@ -79,7 +79,7 @@ def test_problem_file_constraints_apply_unless_overridden(capsys, tmp_path):
     assert d["plant_damping_ratio"] == 0.02 and d["validation_damping_ratio"] == 0.02
     e = _run_json(capsys, [*base, "--damping", "0.1"])
     assert e["plant_damping_ratio"] == 0.1 and e["validation_damping_ratio"] == 0.1
-    assert e["metrics"]["overshoot_deg"] != over
+    assert e["metrics"]["overshoot"] != over
 
 
 def test_a_binding_mu_bound_is_met_by_the_search(capsys, two_mass):
@@ -87,12 +87,12 @@ def test_a_binding_mu_bound_is_met_by_the_search(capsys, two_mass):
                               "maneuver_time", "--tune-umax", "--umax-range", "0.3,1",
                               "--draws", "2", "--popsize", "4", "--generations", "4",
                               "--modes", "1", "--json"])
-    bound = 0.5 * free["metrics"]["mu_max_deg_s"]
+    bound = 0.5 * free["metrics"]["mu_max"]
     tight = _run_json(capsys, ["tune", str(two_mass), "--law", "II", "--objective",
                                "maneuver_time", "--tune-umax", "--umax-range", "0.3,1",
                                "--max-mu", str(bound), "--draws", "2", "--popsize", "4",
                                "--generations", "4", "--modes", "1", "--json"])
-    assert tight["constraints_met"] and tight["metrics"]["mu_max_deg_s"] <= bound
+    assert tight["constraints_met"] and tight["metrics"]["mu_max"] <= bound
     assert tight["metrics"]["maneuver_time_s"] > free["metrics"]["maneuver_time_s"]
     assert tight["u_max"] < free["u_max"]
 

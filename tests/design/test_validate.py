@@ -60,7 +60,7 @@ def test_tune_command_json(capsys, tmp_path):
     for key in ("gains", "objective", "constraints_met", "validation", "evaluations", "seconds",
                 "pareto"):
         assert key in d
-    for key in ("draws", "p95_overshoot_deg", "p95_settling_time_s", "fraction_meeting"):
+    for key in ("draws", "p95_overshoot", "p95_settling_time_s", "fraction_meeting"):  # metres
         assert key in d["validation"]
     g1, g2, g3 = d["gains"]
     assert g1 >= 0 and g2 >= 0 and g3 > -4

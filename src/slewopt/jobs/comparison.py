@@ -16,6 +16,7 @@ import numpy as np
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.references.catalog import design_inertia_sweep, standard_profiles
@@ -102,7 +103,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
         Shaping parameter of the torque-shaped and versine profiles (default: the problem's).
     level : float, optional
         Residual-energy level of the robustness band, the problem's torque unit times rad
-        (default: 1e-3 of bang-bang's).
+        (a translation problem: J, or its force unit times its length unit; default: 1e-3 of
+        bang-bang's).
     mintime_modes : int
         Also compare the certified minimum-time slew of the rigid + K-mode model, flown on the
         full plant (-1: leave it out).
@@ -137,7 +139,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
             notes.append(f"minimum-time ({k} modes) not certified, left out: "
                          f"{'; '.join(opt.reasons)}")
     u = prob.units
-    energy_unit = u.torque  # energy = torque x angle (rad)
+    r = readout(prob)
+    energy_unit = r.energy  # torque x angle (rad), or force x length
     lvl = None if level is None else level / to_display(1.0, energy_unit)
     cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl,
                            factors=np.linspace(0.5, 1.5, robustness_points))
@@ -177,5 +180,6 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
         "design_inertia": to_display(prob.design_inertia, u.inertia),
         "plant_inertia": to_display(prob.structure.total_inertia, u.inertia),
         "after_s": cmp.after, "notes": notes,
+        "coordinate": "rotation" if r.rotation else "translation",
     }
     return ProfileComparison(d, {}, (cmp, sweep))

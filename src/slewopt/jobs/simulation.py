@@ -18,6 +18,7 @@ from slewopt.loop.continuous import closed_loop_matrix
 from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
 from slewopt.loop.laws import Gains
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult, text_table
@@ -44,8 +45,8 @@ class Simulation(JobResult):
     def figure(self, file=None):
         """Angle, rate, torque, root moment, tip deflection and the bearing phase, in the
         problem's units."""
-        run, units = self.live
-        return run.plot(file, units=units)
+        run, units, r = self.live
+        return run.plot(file, units=units, readout=r)
 
     def table(self) -> dict[str, np.ndarray]:
         """The histories: time [s], hub angle [rad], rate [rad/s], torque [N m]."""
@@ -72,10 +73,19 @@ class Simulation(JobResult):
                  f"{d['damping_ratio']:g}"]
         st = ("never within the run" if d["settling_time_s"] is None
               else f"{d['settling_time_s']:.2f}")
-        rows = [["overshoot [deg]", f"{d['overshoot_deg']:.3f}"],
+        if "overshoot_deg" in d:  # a rotation
+            over, over_u, res, res_u, eff = ("overshoot_deg", "deg", "residual_angle_deg",
+                                             "deg", "torque")
+        else:
+            over, res, eff = "overshoot", "residual_position", "force"
+            over_u, res_u = u[over], u[res]
+        rot = eff == "torque"
+        rows = [[f"overshoot [{over_u}]", f"{d[over]:.3f}" if rot else f"{d[over]:.4g}"],
                 [f"settling time ({100 * d['band']:g} %) [s]", st],
-                ["residual angle [deg]", f"{d['residual_angle_deg']:+.4f}"],
-                [f"peak torque [{u['peak_torque']}]", f"{d['peak_torque']:.1f}"],
+                [f"residual {'angle' if rot else 'position'} [{res_u}]",
+                 f"{d[res]:+.4f}" if rot else f"{d[res]:+.4g}"],
+                [f"peak {eff} [{u['peak_torque']}]",
+                 f"{d['peak_torque']:.1f}" if rot else f"{d['peak_torque']:.4g}"],
                 ["time in saturation [s]", f"{d['saturation_time_s']:.3f}"],
                 [f"residual vibration energy [{u['residual_energy']}]",
                  f"{d['residual_energy']:.3e}"]]
@@ -219,18 +229,19 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         loop = {"sample_rate_hz": cfg.sample_rate, "spectral_radius": stab.spectral_radius,
                 "worst_frequency_hz": stab.worst_frequency_hz, "stable": stab.stable,
                 "damping_needed": needed}
-    deg = np.degrees
+    r = readout(prob)
+    over_key, res_key = r.key("overshoot"), r.key("residual_angle", neutral="residual_position")
     d = {
         "problem": prob.name, "law": law, "ideal": ideal, "seed": seed, "plant": plant,
         "gains": [to_display(g[0], u.torque), to_display(g[1], u.torque), g[2]],
         "n_flexible": modal.n_modes - 1,
-        "overshoot_deg": deg(met["overshoot"]),
+        over_key: r.pos(met["overshoot"]),
         "settling_time_s": None if not np.isfinite(met["settling_time"]) else met[
             "settling_time"],
-        "residual_angle_deg": deg(met["residual_angle"]),
+        res_key: r.pos(met["residual_angle"]),
         "peak_torque": to_display(met["peak_torque"], u.torque),
         "saturation_time_s": met["saturation_time"],
-        "residual_energy": to_display(met["residual_energy"], u.torque),
+        "residual_energy": r.en(met["residual_energy"]),
         "peak_root_moment": to_display(met["peak_root_moment"], u.torque)
         if np.isfinite(met["peak_root_moment"]) else None,
         "peak_tip_deflection": to_display(met["peak_tip_deflection"], u.length)
@@ -241,10 +252,14 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         "band": band, "damping_ratio": prob.structure.damping_ratio,
         "friction": not no_friction, "impulses": len(impulses),
         "sample_rate_hz": cfg.sample_rate,
-        "units": {"peak_torque": u.torque, "residual_energy": u.torque,
-                  "peak_root_moment": u.torque, "peak_tip_deflection": u.length,
-                  "gains": f"{u.torque}/rad, {u.torque}*s/rad, -"},
+        "coordinate": "rotation" if r.rotation else "translation",
+        "units": {"peak_torque": u.torque, "residual_energy": r.energy,
+                  over_key: r.position, res_key: r.position,
+                  **({"peak_root_moment": u.torque, "peak_tip_deflection": u.length}
+                     if np.isfinite(met["peak_root_moment"]) else {}),
+                  "gains": f"{u.torque}/rad, {u.torque}*s/rad, -" if r.rotation
+                  else f"{u.torque}/m, {u.torque}*s/m, -"},
     }
     h = result.history
     arrays = {"t": h.t, "theta": h.theta[0], "rate": h.rate[0], "torque": h.torque[0]}
-    return Simulation(d, arrays, (result, prob.units))
+    return Simulation(d, arrays, (result, prob.units, r))

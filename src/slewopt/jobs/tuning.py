@@ -36,6 +36,7 @@ from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.laws import Gains
 from slewopt.loop.plant import FrictionPlant
 from slewopt.model import build_model, truncate
+from slewopt.problem.readout import Readout, readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult
@@ -143,21 +144,44 @@ def _case(problem, law, modes, elements, seed, duration, alpha, u_ref, *, ideal,
                       shape=shape, robust_plants=tuple(corners))
 
 
-def _validation_dict(val: Validation, units) -> dict:
+def _validation_dict(val: Validation, r: Readout) -> dict:
     s = val.summary()
     settle = s["settling_time"]["p95"]
     return {"draws": val.draws,
-            "p95_overshoot_deg": to_display(s["overshoot"]["p95"], units.angle),
+            r.key("p95_overshoot"): r.pos(s["overshoot"]["p95"]),
             "p95_settling_time_s": None if not np.isfinite(settle) else settle,
-            "median_residual_angle_deg": to_display(s["residual_angle"]["median"], units.angle),
-            "p95_residual_energy": to_display(s["residual_energy"]["p95"], units.torque),
+            r.key("median_residual_angle", neutral="median_residual_position"):
+                r.pos(s["residual_angle"]["median"]),
+            "p95_residual_energy": r.en(s["residual_energy"]["p95"]),
             "fraction_meeting": val.fraction_meeting, "verdict": val.verdict}
 
 
-def _validation_line(v: dict) -> str:
+def _units_of(r: Readout) -> dict[str, str]:
+    """The ``units`` entries of the coordinate keys (translation problems; rotation keys say
+    ``_deg`` in their names) and of the energies and gains."""
+    per = "rad" if r.rotation else "m"
+    out = {"gains": f"{r.effort}/{per}, {r.effort}*s/{per}, -", "u_max": r.effort,
+           "residual_energy": r.energy, "p95_residual_energy": r.energy}
+    if not r.rotation:
+        out.update({k: r.position for k in ("overshoot", "robust_overshoot", "p95_overshoot",
+                                            "median_residual_position")})
+        out["mu_max"] = r.rate
+    return out
+
+
+def _coord(d: dict, name: str, units: dict) -> tuple[float, str]:
+    """The value and unit of coordinate ``name`` in ``d`` (``name_deg``, or ``name`` with its
+    unit in ``units``)."""
+    if f"{name}_deg" in d:
+        return d[f"{name}_deg"], "deg"
+    return d[name], units.get(name, "")
+
+
+def _validation_line(v: dict, units: dict) -> str:
     p95s = "inf" if v["p95_settling_time_s"] is None else f"{v['p95_settling_time_s']:.2f}"
-    return (f"  validation     {v['draws']} draws: p95 overshoot {v['p95_overshoot_deg']:.2f} "
-            f"deg, p95 settling {p95s} s; {v['verdict']}")
+    over, unit = _coord(v, "p95_overshoot", units)
+    return (f"  validation     {v['draws']} draws: p95 overshoot {over:.4g} "
+            f"{unit}, p95 settling {p95s} s; {v['verdict']}")
 
 
 def _validation_arrays(val: Validation) -> dict[str, np.ndarray]:
@@ -203,7 +227,7 @@ class ValidationReport(JobResult):
         c = d["constraints"]
         lines.append("  constraints    " + (", ".join(f"{k} <= {v:g}" for k, v in c.items())
                                             if c else "none given"))
-        lines.append(_validation_line(d["validation"]))
+        lines.append(_validation_line(d["validation"], u))
         return "\n".join(lines)
 
     def table(self) -> dict[str, np.ndarray]:
@@ -251,22 +275,26 @@ class Tuning(JobResult):
         lines = [f"{d['problem']}: law {d['law']} {what} ({sims}, {d['seconds']:.1f} s)",
                  f"  gains          {g[0]:.1f}, {g[1]:.1f}, {g[2]:.2f} ({u['gains']})"]
         if d["alpha"] is not None:
+            mu, mu_u = (mt["mu_max_deg_s"], "deg/s") if "mu_max_deg_s" in mt else (
+                mt["mu_max"], u.get("mu_max", ""))
             lines.append(f"  reference      alpha {d['alpha']:.4f}, u_max {d['u_max']:.1f} "
                          f"{u['u_max']}, t_f {mt['maneuver_time_s']:.3f} s, max mu "
-                         f"{mt['mu_max_deg_s']:.3f} deg/s")
-        lines.append(f"  nominal        overshoot {mt['overshoot_deg']:.2f} deg, settling "
+                         f"{mu:.3f} {mu_u}")
+        over, over_u = _coord(mt, "overshoot", u)
+        lines.append(f"  nominal        overshoot {over:.4g} {over_u}, settling "
                      f"{mt['settling_time_s']:.2f} s, sampled-loop margin "
                      f"{mt['stability_margin']:.4f}")
         lines.append(f"  vibration      residual energy at {d['duration_s']:g} s "
                      f"{mt['residual_energy']:.3e} {u['residual_energy']}, p95 over the draws "
                      f"{d['validation']['p95_residual_energy']:.3e}")
         if "robust_settling_time_s" in mt:
-            lines.append(f"  worst corner   overshoot {mt['robust_overshoot_deg']:.2f} deg, "
+            ro, ro_u = _coord(mt, "robust_overshoot", u)
+            lines.append(f"  worst corner   overshoot {ro:.4g} {ro_u}, "
                          f"settling {mt['robust_settling_time_s']:.2f} s (of "
                          f"{d['simulations'] // n} plants)")
         status = "met" if d["constraints_met"] else "NOT met: " + ", ".join(d["binding"])
         lines.append(f"  constraints    {status}")
-        lines.append(_validation_line(d["validation"]))
+        lines.append(_validation_line(d["validation"], u))
         return "\n".join(lines)
 
     def table(self) -> dict[str, np.ndarray]:
@@ -474,26 +502,25 @@ def _constraint_dict(c: Constraints, u) -> dict[str, float]:
 
 def _report(problem, law, objective, res, val, n_plants, val_damping) -> dict:
     u = problem.units
+    r = readout(problem)
     gs = to_display(1.0, u.torque)
-
-    def ang(v: float) -> float:  # deg for rotation problems (the key names say so)
-        return to_display(v, u.angle)
+    ang = r.pos  # deg for rotation problems (the key names say so), else the length unit
 
     def gains_of(g) -> list[float]:
         return [float(g[0]) * gs, float(g[1]) * gs, float(g[2])]
 
     em = res.evaluated_metrics
-    metrics = {"overshoot_deg": ang(res.metrics["overshoot"]),
+    metrics = {r.key("overshoot"): ang(res.metrics["overshoot"]),
                "settling_time_s": res.metrics["settling_time"],
                "stability_margin": res.metrics["stability_margin"],
-               "residual_energy": to_display(res.metrics["residual_energy"], u.torque)}
+               "residual_energy": r.en(res.metrics["residual_energy"])}
     for key in ("maneuver_time", "robust_settling_time"):
         if key in res.metrics:
             metrics[f"{key}_s"] = res.metrics[key]
     if "mu_max" in res.metrics:
-        metrics["mu_max_deg_s"] = ang(res.metrics["mu_max"])
+        metrics[r.key("mu_max", "deg_s")] = ang(res.metrics["mu_max"])
     if "robust_overshoot" in res.metrics:
-        metrics["robust_overshoot_deg"] = ang(res.metrics["robust_overshoot"])
+        metrics[r.key("robust_overshoot")] = ang(res.metrics["robust_overshoot"])
 
     def front(first: str, second: str, scale: float, name: str) -> list[dict]:
         return [{"gains": gains_of(res.evaluated[i]),
@@ -509,14 +536,14 @@ def _report(problem, law, objective, res, val, n_plants, val_damping) -> dict:
         "objective": {"name": objective, "value": res.value},
         "constraints_met": res.constraints_met, "binding": list(res.binding),
         "metrics": metrics,
-        "validation": _validation_dict(val, u),
+        "validation": _validation_dict(val, r),
+        "coordinate": "rotation" if r.rotation else "translation",
         "evaluations": res.evaluations, "simulations": res.evaluations * n_plants,
         "seconds": res.seconds,
         "plant_damping_ratio": problem.structure.damping_ratio,
         "validation_damping_ratio": val_damping,
-        "pareto": front("settling_time", "residual_energy", gs, "residual_energy"),
-        "units": {"gains": f"{u.torque}/rad, {u.torque}*s/rad, -", "u_max": u.torque,
-                  "residual_energy": u.torque, "p95_residual_energy": u.torque},
+        "pareto": front("settling_time", "residual_energy", r.en(1.0), "residual_energy"),
+        "units": _units_of(r),
     }
     if "robust_settling_time" in em:
         d["pareto_robust"] = front("settling_time", "robust_settling_time", 1.0,
@@ -610,7 +637,8 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
          "alpha": a_win, "u_max": None if u_win is None else u_win * gs, "seed": seed,
          "modes": modes, "elements": elements,
          "validation_damping_ratio": realistic.structure.damping_ratio,
-         "constraints": _constraint_dict(vcons, u), "validation": _validation_dict(val, u),
-         "units": {"gains": f"{u.torque}/rad, {u.torque}*s/rad, -", "u_max": u.torque,
-                   "p95_residual_energy": u.torque}}
+         "constraints": _constraint_dict(vcons, u),
+         "validation": _validation_dict(val, readout(base)),
+         "coordinate": "rotation" if readout(base).rotation else "translation",
+         "units": _units_of(readout(base))}
     return ValidationReport(d, _validation_arrays(val), val)

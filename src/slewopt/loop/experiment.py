@@ -191,12 +191,12 @@ class ClosedLoopRun:
     modal: ModalModel
     law: str
 
-    def plot(self, path=None, *, member: int = 0, units=None):
+    def plot(self, path=None, *, member: int = 0, units=None, readout=None):
         """Angle, rate, torque, root moment and tip deflection (matplotlib figure), torques
         and lengths in ``units`` (e.g. the problem's :class:`DisplayUnits`; default SI)."""
         from slewopt.loop.plots import plot_run
 
-        return plot_run(self, path, member=member, units=units)
+        return plot_run(self, path, member=member, units=units, readout=readout)
 
 
 def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np.ndarray, *,

@@ -10,11 +10,18 @@ from slewopt._io import atomic_write
 __all__ = ["plot_run"]
 
 
-def plot_run(run, path=None, *, member: int = 0, units=None) -> Figure:
+def plot_run(run, path=None, *, member: int = 0, units=None, readout=None) -> Figure:
     """Hub angle (with reference), rate, torque, root moment and tip deflection; torques and
     lengths in ``units`` (a :class:`~slewopt.problem.spec.DisplayUnits`, e.g. the problem's;
-    default N m and mm)."""
+    default N m and mm). ``readout`` (a :class:`~slewopt.problem.readout.Readout`) names the
+    slewed coordinate and effort: for a translation problem positions are drawn in its length
+    unit and the effort is a force (default: a rotation in deg and a torque)."""
+    from slewopt.problem.readout import Readout
     from slewopt.problem.units import to_display
+
+    if readout is None:
+        readout = Readout(True, "deg", "N m" if units is None else units.torque,
+                          "N m" if units is None else units.torque)
 
     tq = "N m" if units is None else units.torque
     ln = "mm" if units is None else units.length
@@ -25,20 +32,27 @@ def plot_run(run, path=None, *, member: int = 0, units=None) -> Figure:
     axes = fig.subplots(3, 2).ravel()
     t = h.t
     _, th_r, w_r, _ = run.reference.at(t)
-    deg = np.degrees
-    axes[0].plot(t, deg(h.theta[member]), label="hub angle")
+    deg = readout.pos
+    what = "hub angle" if readout.rotation else "position"
+    axes[0].plot(t, deg(h.theta[member]), label=what)
     axes[0].plot(t, deg(np.broadcast_to(th_r, t.shape)), "--", lw=0.9, label="reference")
-    axes[0].set(ylabel="angle [deg]", title=f"Law {run.law}: hub angle")
+    axes[0].set(ylabel=f"{readout.position_name} [{readout.position}]",
+                title=f"Law {run.law}: {what}")
     axes[0].legend(fontsize=8)
-    axes[1].plot(t, deg(h.rate[member]), label="hub rate")
+    rate = "hub rate" if readout.rotation else "velocity"
+    axes[1].plot(t, deg(h.rate[member]), label=rate)
     axes[1].plot(t, deg(np.broadcast_to(w_r, t.shape)), "--", lw=0.9, label="reference")
-    axes[1].set(ylabel="rate [deg/s]", title="Hub rate")
+    axes[1].set(ylabel=f"{'rate' if readout.rotation else 'velocity'} [{readout.rate}]",
+                title=rate[0].upper() + rate[1:])
+    eff = readout.effort_name
     axes[2].plot(t, k_t * h.torque[member], lw=0.9)
-    axes[2].set(ylabel=f"torque [{tq}]", title="Applied (saturated) torque")
+    axes[2].set(ylabel=f"{eff} [{tq}]", title=f"Applied (saturated) {eff}")
     for ax, name, scale, label in ((axes[3], "root_moment", k_t, f"root moment M0 [{tq}]"),
                                    (axes[4], "tip_deflection", k_l, f"tip deflection [{ln}]")):
         if name in h.outputs:
             ax.plot(t, scale * h.outputs[name][member], lw=0.8)
+        elif not readout.rotation:
+            ax.set_visible(False)  # a lumped system has no beam root or tip
         ax.set(ylabel=label, title=label.split(" [")[0][0].upper() + label.split(" [")[0][1:])
     axes[5].plot(t, h.stuck[member].astype(float), lw=0.9)
     axes[5].set(ylabel="stuck (1) / sliding (0)", title="Bearing")
