@@ -130,6 +130,7 @@ def test_compare_and_surfaces_are_the_command(capsys, results, monkeypatch):
 
     monkeypatch.setattr(cli_compare, "compare", spy)
     assert _cli_json(capsys, *argv, "--json") == res.to_dict()
+    assert callable(calls[0].pop("progress"))  # stages go to stderr
     assert calls[0] == {"modes": 1, "elements": 20, "model": "fe", "alpha": None, "level": None,
                         "mintime_modes": -1, "robustness_points": 201}  # as results[] has
     assert _cli_text(capsys, *argv) == res.summary()

@@ -99,3 +99,13 @@ def test_tune_json_uses_neutral_keys_in_metres(capsys, tmp_path):
     assert d["units"]["residual_energy"] == "J"
     assert d["units"]["gains"] == "N/m, N*s/m, -"
     assert 0 <= d["metrics"]["overshoot"] < 0.5 + 1e-9  # the bound held, in metres
+
+
+def test_surfaces_energy_in_joules(two_mass_cm):
+    a = slewopt.surfaces(TWO_MASS, grid=3, modes=1).to_dict()
+    b = slewopt.surfaces(two_mass_cm, grid=3, modes=1).to_dict()
+    assert a["units"]["residual_energy"] == "J" and b["units"]["residual_energy"] == "mN*cm"
+    np.testing.assert_allclose(b["residual_energy"], 1e5 * np.asarray(a["residual_energy"]),
+                               rtol=1e-9, atol=1e-15)
+    assert b["energy_alpha0"] == pytest.approx(1e5 * a["energy_alpha0"], rel=1e-9)
+    np.testing.assert_allclose(b["u_max"], 1e3 * np.asarray(a["u_max"]), rtol=1e-12)

@@ -40,13 +40,17 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Print the comparison table (text or JSON), optionally save the figure."""
+    def progress(msg: str) -> None:  # stderr only: stdout stays one JSON document
+        print(f"[compare] {msg}", file=sys.stderr, flush=True)
+
     res = compare(load(args), modes=args.modes, elements=args.elements, model=args.model,
                   alpha=args.alpha,
                   level=args.level, mintime_modes=args.mintime_modes,
-                  robustness_points=args.robustness_points)
+                  robustness_points=args.robustness_points, progress=progress)
     for note in res.data["notes"]:
         print(f"slewopt compare: {note}", file=sys.stderr)
     if args.plot:
+        progress(f"plotting {args.plot}")
         res.plot(args.plot)
     print(dumps(res.to_dict()) if args.json else res.summary())
     return 0

@@ -63,7 +63,9 @@ def run(args) -> int:
                    method=args.method, transcription=args.transcription, mesh=args.mesh,
                    rate_limit=args.rate_limit, progress=progress)
     if args.plot:
+        progress(f"plotting {args.plot}")
         res.plot(args.plot)
+        progress("plot written")
     if args.save:
         res.save(args.save)
     print(dumps(res.to_dict()) if args.json else res.summary())

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.surface_maps import FAMILIES, surfaces
 from slewopt.model import DEFAULT_ELEMENTS
@@ -38,12 +40,18 @@ def run(args) -> int:
     """Compute the surfaces; print a summary (text or JSON), optionally save the figure."""
     if args.plot_mu and not args.mu_gains:
         raise ValueError("--plot-mu: needs --mu-gains (Fig 7 depends on the gains)")
+
+    def progress(msg: str) -> None:  # stderr only: stdout stays one JSON document
+        print(f"[surfaces] {msg}", file=sys.stderr, flush=True)
+
     res = surfaces(load(args), modes=args.modes, elements=args.elements, grid=args.grid,
                    alpha_max=args.alpha_max, umax_range=args.umax_range, family=args.family,
-                   mu_gains=args.mu_gains, mu_rate=args.mu_rate)
+                   mu_gains=args.mu_gains, mu_rate=args.mu_rate, progress=progress)
     if args.plot:
+        progress(f"plotting {args.plot}")
         res.plot(args.plot)
     if args.plot_mu:
+        progress(f"plotting {args.plot_mu}")
         res.plot_mu(args.plot_mu)
     print(dumps(res.to_dict()) if args.json else res.summary())
     return 0

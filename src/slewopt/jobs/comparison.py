@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 
@@ -84,7 +85,8 @@ class ProfileComparison(JobResult):
 def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
             elements: int = DEFAULT_ELEMENTS, model: str = "fe", alpha: float | None = None,
             level: float | None = None, mintime_modes: int = 2,
-            robustness_points: int = 201) -> ProfileComparison:
+            robustness_points: int = 201,
+            progress: Callable[[str], None] | None = None) -> ProfileComparison:
     """Compare bang-bang, torque-shaped and input-shaped profiles open loop
     (``slewopt compare``).
 
@@ -110,6 +112,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
         full plant (-1: leave it out).
     robustness_points : int
         Frequency factors of the robustness study, evenly spaced over [0.5, 1.5] (>= 3).
+    progress : callable, optional
+        Called with a line per stage (e.g. print to stderr).
 
     Returns
     -------
@@ -125,12 +129,16 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
                          ">= 3 (the factors must bracket 1)")
     if model not in MODEL_KINDS:
         raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+    say = progress or (lambda _m: None)
+    say(f"modal model: rigid + {modes} modes ({model})")
     modal = modal_model(prob, modes, model, elements)
+    say("reference profiles")
     profiles = standard_profiles(prob, modal, alpha=alpha)
     notes = []
     if mintime_modes >= 0:
         k = min(mintime_modes, modes)
         m = prob.maneuver
+        say(f"minimum-time slew of rigid + {k} modes")
         opt = solve_min_time(modal_model(prob, k, model, elements), m.start, m.angle,
                              m.torque_limit)
         if opt.certified:
@@ -142,6 +150,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     r = readout(prob)
     energy_unit = r.energy  # torque x angle (rad), or force x length
     lvl = None if level is None else level / to_display(1.0, energy_unit)
+    say(f"responses and robustness of {len(profiles)} profiles over {robustness_points} "
+        "frequency factors")
     cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl,
                            factors=np.linspace(0.5, 1.5, robustness_points))
     has_moment = "root_moment" in modal.output_names
@@ -161,6 +171,7 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
             "robustness_width": pm.robustness.width,
         })
     ratios = np.linspace(0.9, 1.1, 21)
+    say(f"design-inertia sweep ({ratios.size} ratios)")
     sweep = design_inertia_sweep(prob, modal, ratios, alpha=alpha)
     d = {
         "problem": prob.name, "n_flexible": modes, "n_elements": elements,
@@ -182,4 +193,5 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
         "after_s": cmp.after, "notes": notes,
         "coordinate": "rotation" if r.rotation else "translation",
     }
+    say("done")
     return ProfileComparison(d, {}, (cmp, sweep))

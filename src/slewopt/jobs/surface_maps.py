@@ -6,13 +6,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from slewopt.design.sweeps import mu_surface
+from slewopt.design.sweeps import MuSurface, mu_surface
 from slewopt.jobs.inputs import as_problem, gains_display, gains_si, refuse_rate_limit
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.references.response import final_states
@@ -102,7 +103,8 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
              elements: int = DEFAULT_ELEMENTS, grid: int = 50, alpha_max: float = 0.24,
              umax_range: Sequence[float] = (0.25, 2.5), family: str = "torque-shaped",
              mu_gains: str | Sequence[float] | None = None,
-             mu_rate: float = 1000.0) -> SurfaceGrid:
+             mu_rate: float = 1000.0,
+             progress: Callable[[str], None] | None = None) -> SurfaceGrid:
     """Maneuver time (Fig 5) and residual energy (Fig 6) over alpha and u_max
     (``slewopt surfaces``).
 
@@ -127,6 +129,9 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
         units, g2 > 0).
     mu_rate : float
         Samples per second along each reference for Fig 7.
+    progress : callable, optional
+        Called with a line per stage and, for Fig 7, about every tenth of the grid's rows
+        (e.g. print to stderr).
 
     Returns
     -------
@@ -144,16 +149,21 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
         raise ValueError(f"--umax-range = {lo} {hi}: need 0 < LO < HI")
     if family not in FAMILIES:
         raise ValueError(f"--family = {family!r}: must be one of {', '.join(sorted(FAMILIES))}")
+    say = progress or (lambda _m: None)
     m = prob.maneuver
+    say(f"modal model: rigid + {modes} modes")
     modal = truncate(build_model(prob, elements), modes)
     inertia = prob.design_inertia
     make = FAMILIES[family]
     alpha = np.linspace(0.0, alpha_max, grid)
     u_max = np.linspace(lo, hi, grid) * m.torque_limit
+    say(f"Figs 5 and 6: {grid} x {grid} {family} profiles")
     surf = profile_surfaces(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
                             alpha, u_max, family=family)
     un = prob.units
-    e_scale = to_display(1.0, un.torque)
+    r = readout(prob)
+    e_scale = to_display(1.0, un.torque)  # the effort (torque or force)
+    en_scale = to_display(1.0, r.energy)
     # the paper's headline: alpha = 0.1 against alpha = 0 at the problem's u_max
     pair = [make(m.angle, m.torque_limit, inertia, a, m.start) for a in (0.0, 0.1)]
     e0, e1 = modal.energy(final_states(modal, pair))
@@ -163,13 +173,15 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
     d = {
         "problem": prob.name, "family": family, "n_flexible": modes,
         "alpha": alpha, "u_max": u_max * e_scale,
-        "units": {"u_max": un.torque, "tf": "s", "residual_energy": un.torque,
+        "units": {"u_max": un.torque, "tf": "s", "residual_energy": r.energy,
+                  "energy_alpha0": r.energy, "energy_alpha01": r.energy,
                   "torque_limit": un.torque},
-        "tf": surf.tf, "residual_energy": surf.residual_energy * e_scale,
+        "coordinate": "rotation" if r.rotation else "translation",
+        "tf": surf.tf, "residual_energy": surf.residual_energy * en_scale,
         "ratio_alpha0_over_alpha01": float(e0 / e1),
         "ratio_alpha0_over_alpha01_along_umax": e_line[0] / e_line[1],
-        "torque_limit": m.torque_limit * e_scale, "energy_alpha0": float(e0) * e_scale,
-        "energy_alpha01": float(e1) * e_scale,
+        "torque_limit": m.torque_limit * e_scale, "energy_alpha0": float(e0) * en_scale,
+        "energy_alpha01": float(e1) * en_scale,
     }
     mu = None
     if mu_gains is not None:
@@ -177,8 +189,14 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
         if not g[1] > 0:
             raise ValueError(f"--mu-gains = {mu_gains!r}: g2 must be > 0 (Eq 22)")
         jb = prob.beam_inertia
-        mu = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start), alpha,
-                        u_max, g, jb, rate=mu_rate)
+        shape = lambda a, u: make(m.angle, u, inertia, a, m.start)  # noqa: E731
+        rows, step = [], max(1, grid // 10)
+        for i in range(grid):  # row by row (the same numbers) to show progress
+            if i % step == 0:
+                say(f"Fig 7 (max mu of Eq 22): row {i + 1}/{grid} of alpha")
+            rows.append(mu_surface(modal, shape, alpha[i:i + 1], u_max, g, jb,
+                                   rate=mu_rate).mu_max)
+        mu = MuSurface(alpha, u_max, np.vstack(rows), g, modal.n_modes - 1)
         mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
                              alpha[[0, -1]], np.array([m.torque_limit]), g, jb,
                              rate=mu_rate).mu_max[:, 0]
@@ -186,4 +204,5 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
         d["mu_gains"] = list(gains_display(mu_gains, "II", "--mu-gains"))
         d["mu_max_at_torque_limit_deg_s"] = {"alpha_0": float(np.degrees(mu_line[0])),
                                              "alpha_max": float(np.degrees(mu_line[1]))}
+    say("done")
     return SurfaceGrid(d, {}, (surf, mu))
