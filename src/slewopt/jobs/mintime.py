@@ -16,7 +16,8 @@ from slewopt.jobs.inputs import as_problem
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
-from slewopt.problem.spec import Problem
+from slewopt.problem.readout import Readout, readout
+from slewopt.problem.spec import DisplayUnits, Problem
 from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
@@ -86,7 +87,11 @@ class MinTime(JobResult):
 
     def figure(self, file=None):
         """Control with its switches, switching function, hub angle and tip deflection."""
-        return self.live.plot(file)
+        u = self.data["units"]
+        units = DisplayUnits(torque=u.get("plot_effort", "N*m"), length=u.get("plot_length", "mm"))
+        r = Readout(self.data.get("coordinate", "rotation") == "rotation",
+                    u.get("plot_position", "deg"), units.torque, units.torque)
+        return self.live.plot(file, units=units, readout=r)
 
 
 def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
@@ -155,7 +160,11 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
     d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
              rate_limit=None if rate is None else to_display(rate, u.torque),
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",
-                    "u_max": "N*m", "rate_limit": f"{u.torque}/s"})
+                    "u_max": "N*m", "rate_limit": f"{u.torque}/s",
+                    # the figure's units: the problem's
+                    "plot_effort": u.torque, "plot_length": u.length,
+                    "plot_position": readout(prob).position},
+             coordinate="rotation" if readout(prob).rotation else "translation")
     arrays = {"t": res.t, "x": res.x, "u": res.u}
     if res.sigma is not None:
         arrays["sigma"] = res.sigma

@@ -237,8 +237,9 @@ class MinTimeResult:
 
             atomic_write(npz_path, write)
 
-    def plot(self, path=None):
-        """Control, switching function and hub angle / tip deflection (matplotlib figure)."""
+    def plot(self, path=None, *, units=None, readout=None):
+        """Control, switching function and hub angle / tip deflection (matplotlib figure), in
+        ``units`` / ``readout`` (the problem's display units; default SI, a rotation)."""
         from slewopt.ocp.plots import plot_min_time
 
-        return plot_min_time(self, path)
+        return plot_min_time(self, path, units=units, readout=readout)
