@@ -5,16 +5,27 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from slewopt._io import atomic_write
 
 __all__ = ["plot_mu_surface", "plot_search", "plot_validation"]
 
 
+def _objective_unit(name: str) -> str:
+    """The SI unit of an objective (from its description in ``OBJECTIVES``)."""
+    from slewopt.design.search import OBJECTIVES
+
+    text = OBJECTIVES.get(name, "")
+    return text[text.rfind("[") + 1:text.rfind("]")] if "[" in text else "-"
+
+
 def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
-                gain_unit: str = "N*m") -> Figure:
+                gain_unit: str = "N*m", translation: bool = False) -> Figure:
     """Every evaluated (g1, g2) coloured by the objective (infeasible ones hollow), the stable
-    region's edges, the winner; and histograms of the validation metrics."""
+    region's edges, the winner; and histograms of the validation metrics.
+
+    ``translation``: the slewed coordinate is a length (gains per m, overshoot in m)."""
     robust = "robust_settling_time" in result.evaluated_metrics
     fig = Figure(figsize=(21 if robust else 17, 5), layout="constrained")
     axes = fig.subplots(1, 5 if robust else 4)
@@ -32,25 +43,32 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
     ax.plot(w[0], w[1], "r*", ms=16, label="winner")
     ax.axvline(0, color="k", lw=1.5)
     ax.axhline(0, color="k", lw=1.5)
-    ax.set(xlabel=f"g1 [{gain_unit}/rad]", ylabel=f"g2 [{gain_unit} s/rad]",
-           title=f"Search over the stable region (g1, g2 >= 0): {result.objective}")
-    fig.colorbar(sc, ax=ax, label=result.objective)
+    per = "m" if translation else "rad"
+    ax.set(xlabel=f"g1 [{gain_unit}/{per}]", ylabel=f"g2 [{gain_unit} s/{per}]",
+           title=f"Search over the stable region (g1, g2 >= 0)\nobjective: {result.objective}")
+    unit = _objective_unit(result.objective)
+    if translation:
+        unit = unit.replace("rad", "m")
+    cb = fig.colorbar(sc, ax=ax, label=f"{result.objective} [{unit}]" + (" (log)" if norm else ""),
+                      location="bottom", shrink=0.9)  # below: clear of the next panel
+    if norm is not None:  # four readable ticks, no crowded minor labels
+        ticks = np.geomspace(norm.vmin, norm.vmax, 4)
+        cb.set_ticks(ticks, labels=[f"{v:.3g}" for v in ticks])
+        cb.ax.xaxis.set_minor_formatter(NullFormatter())
     ax.legend(fontsize=8)
     if "settling_time" in result.evaluated_metrics:
         _front_panel(ax_p, result, ok, "residual_energy", "residual vibration energy [J]",
-                     "Maneuver time against residual vibration", log=True)
+                     "Settling time against residual vibration", log=True)
     if robust:
         _front_panel(axes[4], result, ok, "robust_settling_time",
-                     "worst-corner settling time [s]", "Maneuver time against robustness")
+                     "worst-corner settling time [s]", "Settling time against robustness")
         axes[4].grid(True, alpha=0.3)
     if validation is not None:
-        ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
-        ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
-                 title=f"Validation: {validation.draws} plant draws")
-        st = validation.metrics["settling_time"]
-        ax_s.hist(st[np.isfinite(st)], bins=20, color="C1")
-        ax_s.set(xlabel="settling time [s]", ylabel="draws",
-                 title=f"not settled in the run: {int(np.sum(~np.isfinite(st)))}")
+        over = validation.metrics["overshoot"]
+        ax_o.hist(over if translation else np.degrees(over), bins=20, color="C0")
+        ax_o.set(xlabel=f"overshoot [{'m' if translation else 'deg'}]", ylabel="draws",
+                 title=f"Validation: overshoot over {validation.draws} plant draws")
+        _settling_hist(ax_s, validation)
     for a in (ax, ax_p, ax_o, ax_s):
         a.grid(True, alpha=0.3)
     if path is not None:
@@ -67,10 +85,7 @@ def plot_validation(validation, path=None) -> Figure:
     ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
     ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
              title=f"Validation: {validation.draws} plant draws; {validation.verdict}")
-    st = validation.metrics["settling_time"]
-    ax_s.hist(st[np.isfinite(st)], bins=20, color="C1")
-    ax_s.set(xlabel="settling time [s]", ylabel="draws",
-             title=f"draws not settled within the run: {int(np.sum(~np.isfinite(st)))}")
+    _settling_hist(ax_s, validation)
     e = np.asarray(validation.metrics["residual_energy"], float)
     ax_e.hist(e, bins=20, color="C2")
     ax_e.set(xlabel="residual vibration energy [J]", ylabel="draws")
@@ -80,6 +95,17 @@ def plot_validation(validation, path=None) -> Figure:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
                                                    format=str(path).rsplit(".", 1)[-1]))
     return fig
+
+
+def _settling_hist(ax, validation) -> None:
+    """Histogram of the settled draws' settling times; the unsettled count as a note."""
+    st = validation.metrics["settling_time"]
+    ax.hist(st[np.isfinite(st)], bins=20, color="C1")
+    ax.set(xlabel="settling time [s]", ylabel="draws",
+           title=f"Validation: settling time over {validation.draws} plant draws")
+    ax.text(0.98, 0.97, f"not settled within the run: {int(np.sum(~np.isfinite(st)))} "
+            f"of {validation.draws}", transform=ax.transAxes, ha="right", va="top", fontsize=8,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
 
 
 def _front_panel(ax, result, ok: np.ndarray, second: str, ylabel: str, title: str, *,

@@ -312,8 +312,9 @@ class Tuning(JobResult):
         from slewopt.design.plots import plot_search
 
         res, val = self.live
+        translation = self.data.get("coordinate") == "translation"
         return plot_search(res, val, file, gain_scale=self.data["gain_scale"],
-                           gain_unit=self.data["units"]["residual_energy"])
+                           gain_unit=self.data["units"]["u_max"], translation=translation)
 
     def save(self, stem):
         """``stem.json`` and ``stem.npz`` (:meth:`JobResult.save`) and ``stem.csv``: every
