@@ -79,7 +79,15 @@ class ProfileComparison(JobResult):
         """Torque, tip deflection, root moment and the robustness curves of every profile."""
         cmp, sweep = self.live
         unit = self.data["units"]["angle_error"]
-        return cmp.plot(file, sweep=sweep, angle_unit=unit, angle_scale=to_display(1.0, unit))
+        u = self.data["units"]
+        effort = "force" if self.data.get("coordinate") == "translation" else "torque"
+        return cmp.plot(file, sweep=sweep, angle_unit=unit, angle_scale=to_display(1.0, unit),
+                        torque_unit=u["peak_torque"],
+                        torque_scale=to_display(1.0, u["peak_torque"]),
+                        length_unit=u["peak_tip_deflection"],
+                        length_scale=to_display(1.0, u["peak_tip_deflection"]),
+                        energy_unit=u["residual_energy"],
+                        energy_scale=to_display(1.0, u["residual_energy"]), effort=effort)
 
 
 def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,

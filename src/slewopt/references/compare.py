@@ -190,15 +190,17 @@ class Comparison:
                 return m
         raise KeyError(f"no profile {name!r}; have: {', '.join(m.name for m in self.metrics)}")
 
-    def plot(self, path=None, *, sweep=None, angle_unit: str = "rad", angle_scale: float = 1.0):
+    def plot(self, path=None, *, sweep=None, angle_unit: str = "rad", angle_scale: float = 1.0,
+             **units):
         """Torque, tip deflection and robustness curves of every profile (matplotlib figure).
 
         ``sweep`` (an :class:`~slewopt.references.catalog.InertiaSweep`) adds the design-inertia
-        robustness panels.
+        robustness panels; ``units`` are the keyword arguments of
+        :func:`~slewopt.references.plots.plot_comparison` (torque, length and energy units).
         """
         from slewopt.references.plots import plot_comparison
 
-        return plot_comparison(self, path, sweep, angle_unit, angle_scale)
+        return plot_comparison(self, path, sweep, angle_unit, angle_scale, **units)
 
 
 def compare_profiles(

@@ -20,10 +20,15 @@ def _save(fig: Figure, path) -> Figure:
 
 
 def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
-                    angle_scale: float = 1.0) -> Figure:
-    """Torque, tip deflection and root moment histories, residual energy against frequency
+                    angle_scale: float = 1.0, *, torque_unit: str = "N m",
+                    torque_scale: float = 1.0, length_unit: str = "mm",
+                    length_scale: float = 1e3, energy_unit: str = "J",
+                    energy_scale: float = 1.0, effort: str = "torque") -> Figure:
+    """Torque and tip deflection histories, each profile's peak root moment (one bar per
+    profile: nine overlapping histories are unreadable), residual energy against frequency
     error and, given a :class:`~slewopt.references.catalog.InertiaSweep`, the angle error
-    against the design inertia."""
+    against the design inertia; one legend outside the data. Values in the given units
+    (``*_scale`` converts SI to them)."""
     modal = comparison.modal
     fig = Figure(figsize=(17 if sweep is not None else 12, 8.5), layout="constrained")
     axes = fig.subplots(2, 3 if sweep is not None else 2)
@@ -33,33 +38,50 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
         ax_i, ax_ie = axes[0, 2], axes[1, 2]
         for name, err in sweep.angle_error.items():
             ax_i.plot(sweep.ratios, err * angle_scale, label=name)
-            ax_ie.semilogy(sweep.ratios, sweep.residual_energy[name], label=name)
+            ax_ie.semilogy(sweep.ratios, energy_scale * np.asarray(sweep.residual_energy[name]),
+                           label=name)
         ax_i.set(xlabel="design inertia / plant inertia", ylabel=f"angle error at tf "
                  f"[{angle_unit}]", title="Robustness to design inertia")
-        ax_ie.set(xlabel="design inertia / plant inertia", ylabel="residual energy at tf [J]",
+        ax_ie.set(xlabel="design inertia / plant inertia",
+                  ylabel=f"residual energy at tf [{energy_unit}]",
                   title="Residual energy vs design inertia")
         for ax in (ax_i, ax_ie):
             ax.axvline(1.0, color="k", lw=0.6, ls=":")
             ax.grid(True, alpha=0.3)
     for prof in comparison.profiles:
         r = open_loop_response(modal, prof, after=comparison.after, max_samples=20_000)
-        ax_u.plot(r.t, r.u, lw=1.2, label=prof.name)
+        ax_u.plot(r.t, torque_scale * r.u, lw=1.2, label=prof.name)
         if "tip_deflection" in modal.output_names:
-            ax_y.plot(r.t, 1e3 * r.output("tip_deflection"), lw=0.9, label=prof.name)
-        if "root_moment" in modal.output_names:
-            ax_m.plot(r.t, r.output("root_moment"), lw=0.9, label=prof.name)
+            ax_y.plot(r.t, length_scale * r.output("tip_deflection"), lw=0.9, label=prof.name)
+    names = [m.name for m in comparison.metrics]
+    if "root_moment" in modal.output_names:
+        peaks = [torque_scale * m.peak_root_moment for m in comparison.metrics]
+        ypos = np.arange(len(names))
+        ax_m.barh(ypos, peaks, color=[f"C{i % 10}" for i in ypos])
+        ax_m.set_yticks(ypos, labels=names, fontsize=8)
+        ax_m.invert_yaxis()
+        ax_m.set(xlabel=f"peak |M0| over [0, tf + {comparison.after:.2f} s] [{torque_unit}]",
+                 title="Root bending moment: peak per profile")
+    else:
+        ax_m.set_visible(False)
+    if "tip_deflection" not in modal.output_names:
+        ax_y.set_visible(False)
     for m in comparison.metrics:
-        ax_r.semilogy(m.robustness.factors, m.robustness.residual_energy, label=m.name)
-    ax_r.axhline(comparison.level, color="k", ls=":", lw=1, label="band level")
-    ax_u.set(xlabel="time [s]", ylabel="torque u [N m]", title="Open-loop torque")
-    ax_y.set(xlabel="time [s]", ylabel="tip deflection [mm]", title="Tip deflection (one beam)")
-    ax_m.set(xlabel="time [s]", ylabel="root moment M0 [N m]", title="Root bending moment")
-    ax_r.set(xlabel="plant frequencies / nominal", ylabel="residual energy at tf [J]",
+        ax_r.semilogy(m.robustness.factors, energy_scale * np.asarray(
+            m.robustness.residual_energy), label=m.name)
+    ax_r.axhline(energy_scale * comparison.level, color="k", ls=":", lw=1, label="band level")
+    ax_u.set(xlabel="time [s]", ylabel=f"{effort} u [{torque_unit}]",
+             title=f"Open-loop {effort}")
+    ax_y.set(xlabel="time [s]", ylabel=f"tip deflection [{length_unit}]",
+             title="Tip deflection (one beam)")
+    ax_r.set(xlabel="plant frequencies / nominal",
+             ylabel=f"residual energy at tf [{energy_unit}]",
              title="Robustness to frequency error")
     for ax in (ax_u, ax_y, ax_r, ax_m):
         ax.grid(True, alpha=0.3)
-    ax_u.legend(fontsize=8)
-    ax_r.legend(fontsize=8)
+    handles, labels = ax_r.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(5, len(labels)),
+               fontsize=8)
     fig.suptitle(f"Open-loop profiles on rigid + {modal.n_modes - 1} flexible modes")
     return _save(fig, path)
 

@@ -1,0 +1,25 @@
+"""The compare figure: the problem's units, one bar per profile for the root moment, and one
+legend outside the data."""
+
+from pathlib import Path
+
+import numpy as np
+
+import slewopt
+
+TAMU = Path(__file__).resolve().parents[2] / "problems" / "tamu1991.toml"
+
+
+def test_compare_figure_is_readable_and_in_the_problems_units():
+    res = slewopt.compare(TAMU, modes=1, elements=4, mintime_modes=-1, robustness_points=5)
+    d = res.to_dict()
+    fig = res.plot()
+    ax_m = next(a for a in fig.axes if a.get_title().startswith("Root bending moment"))
+    widths = [p.get_width() for p in ax_m.patches]
+    np.testing.assert_allclose(widths, [r["peak_root_moment"] for r in d["profiles"]],
+                               rtol=1e-9)  # the bars are the table's ozf*in values
+    assert [t.get_text() for t in ax_m.get_yticklabels()] == [r["name"] for r in d["profiles"]]
+    assert "[ozf*in]" in ax_m.get_xlabel()
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert "torque u [ozf*in]" in labels and "tip deflection [in]" in labels
+    assert all(a.get_legend() is None for a in fig.axes) and len(fig.legends) == 1
