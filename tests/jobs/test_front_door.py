@@ -10,6 +10,7 @@ import slewopt
 from slewopt.cli.main import main
 from slewopt.design.search import Constraints
 from slewopt.design.validate import NO_CONSTRAINTS, validate_design
+from slewopt.jobs.mintime_variants import RateLimitedMinTime, RobustMinTime
 from slewopt.loop.experiment import run_problem
 from slewopt.loop.laws import Gains
 from slewopt.model import build_model, truncate
@@ -101,9 +102,13 @@ def test_min_time_is_the_command_and_honours_the_files_rate_limit(capsys, tmp_pa
                                                     'force_limit = "1 N"\n'
                                                     'force_rate_limit = "2 N/s"'))
     from_file = slewopt.min_time(limited, modes=1)
-    given = slewopt.min_time(TWO_MASS, modes=1, rate_limit=2.0)
-    assert from_file.data["rate_limit"] == 2.0
-    assert from_file.tf == pytest.approx(given.tf, rel=1e-12)
+    given = results["min_time_rate_limited"][0]
+    assert isinstance(from_file, RateLimitedMinTime) and from_file.certified
+    assert from_file.data["rate_limit_display"] == 2.0 and from_file.data["rate_unit"] == "N/s"
+    assert _drop_timing(from_file.to_dict()) == _drop_timing(given.to_dict())
+    # the file's limit is the one the command solves too (the certified solver, exact switches)
+    assert _drop_timing(_cli_json(capsys, "mintime", limited, "--modes", "1", "--json")) == \
+        _drop_timing(from_file.to_dict())
     # the limit binds: bang-bang with ramps of 0.5 s is slower than the unlimited optimum
     assert from_file.tf > res.tf + 0.1
     du = np.diff(from_file.arrays["u"]) / np.diff(from_file.arrays["t"])
@@ -112,6 +117,47 @@ def test_min_time_is_the_command_and_honours_the_files_rate_limit(capsys, tmp_pa
     for job in (slewopt.compare, slewopt.simulate, slewopt.tune):
         with pytest.raises(ValueError, match=r"maneuver.torque_rate_limit = 2 N/s"):
             job(limited)
+
+
+def test_rate_limited_and_robust_min_time_are_the_command(capsys, tmp_path, results):
+    """The certified rate-limited and robust solvers behind the front door: the command prints
+    exactly its JSON and its text (solve wall times apart)."""
+    for kind, cls in (("min_time_rate_limited", RateLimitedMinTime),
+                      ("min_time_robust", RobustMinTime)):
+        res, argv = results[kind]
+        assert isinstance(res, cls) and res.certified
+        assert _drop_timing(res.to_dict()) == _drop_timing(_cli_json(capsys, *argv, "--json"))
+        text = _cli_text(capsys, *argv).splitlines()
+        assert text[:-1] == res.summary().splitlines()[:-1]
+        assert text[-1].startswith("  solved in ")
+    rl = results["min_time_rate_limited"][0]
+    # rate-limited: bang-bang on the torque rate, the torque within its bounds, the slew
+    # slower than the rigid body's closed-form rate-limited time
+    du = np.diff(rl.arrays["u"]) / np.diff(rl.arrays["t"])
+    assert np.all(np.isclose(np.abs(du), 2.0, rtol=1e-9) | (np.abs(du) < 1e-12))
+    assert np.max(np.abs(rl.arrays["u"])) <= 1.0 + 1e-9 and rl.arrays["u"][-1] == \
+        pytest.approx(0.0, abs=1e-9)
+    assert rl.tf > rl.data["tf_rigid"] and rl.tf > results["min_time"][0].tf
+    # robust: slower than the nominal minimum time, with a wider robustness band
+    rb = results["min_time_robust"][0].data
+    assert rb["tf"] > rb["tf_nominal"] == pytest.approx(results["min_time"][0].tf, rel=1e-9)
+    assert rb["band"][1] - rb["band"][0] > rb["band_nominal"][1] - rb["band_nominal"][0]
+
+
+def test_robust_with_a_rate_limit_is_refused(tmp_path):
+    with pytest.raises(ValueError, match=r"--robust/--robust-models with --rate-limit"):
+        slewopt.min_time(TWO_MASS, modes=1, rate_limit=2.0, robust=True)
+    limited = tmp_path / "rate.toml"
+    limited.write_text(TWO_MASS.read_text().replace('force_limit = "1 N"',
+                                                    'force_limit = "1 N"\n'
+                                                    'force_rate_limit = "2 N/s"'))
+    with pytest.raises(ValueError, match=r"with maneuver.torque_rate_limit"):
+        slewopt.min_time(limited, modes=1, robust_models="0.9,1.1")
+    with pytest.raises(ValueError, match=r"\[uncertainty\] stiffness is 0"):
+        slewopt.min_time(TWO_MASS, modes=1, robust_models="uncertainty")
+    with pytest.raises(ValueError, match=r"--robust-models = 'a,b'"):
+        slewopt.min_time(TWO_MASS, modes=1, robust_models="a,b")
+    assert main(["mintime", str(TWO_MASS), "--rate-limit", "2", "--robust"]) == 2
 
 
 def test_compare_and_surfaces_are_the_command(capsys, results, monkeypatch):

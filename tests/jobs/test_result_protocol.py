@@ -11,7 +11,8 @@ import slewopt
 from slewopt.cli.main import main
 from slewopt.results import JobResult
 
-KINDS = ["simulation", "tuning", "validation", "min_time", "comparison", "surfaces"]
+KINDS = ["simulation", "tuning", "validation", "min_time", "min_time_rate_limited",
+         "min_time_robust", "comparison", "surfaces"]
 
 
 @pytest.mark.parametrize("kind", KINDS)

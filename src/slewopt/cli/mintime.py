@@ -7,9 +7,8 @@ import sys
 from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
-from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 from slewopt.ocp.solve import TRANSCRIPTIONS
-from slewopt.problem.units import to_display
 
 __all__ = ["register", "run"]
 
@@ -46,22 +45,14 @@ def register(sub) -> None:
 def run(args) -> int:
     """Solve and print the result (text or JSON)."""
     problem = load(args)
-    if mintime_variants.wants_variant(args, problem):  # rate-limited or robust: their solver
-        if args.modes < 0:
-            raise ValueError(f"--modes = {args.modes}: must be >= 0")
-        modal = modal_model(problem, args.modes, args.model, args.elements)
-        per = to_display(1.0, problem.units.torque)
-        rate = None if args.rate_limit is None else args.rate_limit / per
-        if rate is not None and not rate > 0:
-            raise ValueError(f"--rate-limit = {args.rate_limit}: must be > 0")
-        return mintime_variants.run_variant(args, problem, modal, rate)
 
     def progress(msg: str) -> None:
         print(f"[mintime] {msg}", file=sys.stderr, flush=True)
 
     res = min_time(problem, args.modes, elements=args.elements, model=args.model,
                    method=args.method, transcription=args.transcription, mesh=args.mesh,
-                   rate_limit=args.rate_limit, progress=progress)
+                   rate_limit=args.rate_limit, robust=args.robust,
+                   robust_models=args.robust_models, progress=progress)
     if args.plot:
         res.plot(args.plot)
     if args.save:

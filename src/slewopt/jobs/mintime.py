@@ -1,18 +1,27 @@
 """The minimum-time job: the true minimum-time rest-to-rest slew, certified or not.
 
-``slewopt.min_time(problem, modes=2)`` is ``slewopt mintime PROBLEM --modes 2``; a
-``maneuver.torque_rate_limit`` in the problem file is honoured (as ``rate_limit``).
+``slewopt.min_time(problem, modes=2)`` is ``slewopt mintime PROBLEM --modes 2``; a rate limit
+(``rate_limit`` or the file's ``maneuver.torque_rate_limit``) and ``robust`` /
+``robust_models`` give the certified rate-limited and robust slews of
+:mod:`slewopt.jobs.mintime_variants`, as the command's ``--rate-limit`` and ``--robust``.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from slewopt.jobs.inputs import as_problem
+from slewopt.jobs.mintime_variants import (
+    RateLimitedMinTime,
+    RobustMinTime,
+    robust_factors,
+    solve_rate_limited_job,
+    solve_robust_job,
+)
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
@@ -92,8 +101,10 @@ class MinTime(JobResult):
 def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", method: str = "auto",
              transcription: str = "trapezoidal", mesh: int | None = None,
-             rate_limit: float | None = None,
-             progress: Callable[[str], None] | None = None) -> MinTime:
+             rate_limit: float | None = None, robust: bool = False,
+             robust_models: str | Sequence[float] | None = None,
+             progress: Callable[[str], None] | None = None,
+             ) -> MinTime | RateLimitedMinTime | RobustMinTime:
     """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
 
     Parameters
@@ -109,20 +120,28 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
         (``"exact"``); lumped problems are exact either way.
     method : str
         ``"auto"`` (costate continuation, falling back to collocation), ``"costate"`` or
-        ``"collocation"``; a rate limit always uses collocation.
+        ``"collocation"``; for the plain problem (no rate limit, not robust).
     transcription : str
-        ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
+        ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"`` (plain problem).
     mesh : int, optional
-        Collocation intervals (default: scaled to the highest mode).
+        Collocation intervals (default: scaled to the highest mode; plain problem).
     rate_limit : float, optional
         Torque-rate limit ``|du/dt|`` in the problem's torque unit per second (default: the
-        problem's ``maneuver.torque_rate_limit``, else none).
+        problem's ``maneuver.torque_rate_limit``, else none); solved to exact switch times
+        and certified (:func:`~slewopt.ocp.ratelimit.solve_rate_limited`).
+    robust : bool
+        Robust minimum time: the terminal state and its derivative with respect to every
+        modeled frequency both zero (:func:`~slewopt.ocp.robust.solve_robust`).
+    robust_models : str or sequence of float, optional
+        Also bring to rest the plants whose flexible frequencies are the nominal ones times
+        each factor (``"0.95,1.05"``, ``(0.95, 1.05)``, or ``"uncertainty"``: the stiffness
+        corners ``sqrt(1 -+ stiffness)`` of the problem's [uncertainty]). Not with a rate limit.
     progress : callable, optional
         Called with a line per stage of the pipeline.
 
     Returns
     -------
-    MinTime
+    MinTime, RateLimitedMinTime or RobustMinTime
         The slew, certified optimal or with the reasons it is not.
     """
     prob = as_problem(problem)
@@ -144,16 +163,26 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
         raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"--method = {method!r}: must be one of auto, costate, collocation")
+    is_robust = bool(robust) or robust_models is not None
+    if is_robust and rate is not None:
+        src = "--rate-limit" if rate_limit is not None else "maneuver.torque_rate_limit"
+        raise ValueError(f"--robust/--robust-models with {src}: the robust rate-limited problem "
+                         "is not supported; drop one of them")
+    factors = robust_factors(robust_models, prob) if is_robust else ()
     modal = modal_model(prob, modes, model, elements)
+    if rate is not None:
+        return solve_rate_limited_job(prob, modal, rate, progress=progress)
+    if is_robust:
+        return solve_robust_job(prob, modal, derivative=bool(robust), factors=factors,
+                                progress=progress)
     res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
                          transcription=TRANSCRIPTIONS[transcription](), mesh=mesh,
-                         rate_limit=rate, progress=progress,
-                         method="collocation" if rate is not None else method)
+                         progress=progress, method=method)
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
                                     m.alpha).tf
     d = res.summary()
     d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
-             rate_limit=None if rate is None else to_display(rate, u.torque),
+             rate_limit=None,
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",
                     "u_max": "N*m", "rate_limit": f"{u.torque}/s"})
     arrays = {"t": res.t, "x": res.x, "u": res.u}
