@@ -23,3 +23,12 @@ def test_compare_figure_is_readable_and_in_the_problems_units():
     labels = [a.get_ylabel() for a in fig.axes]
     assert "torque u [ozf*in]" in labels and "tip deflection [in]" in labels
     assert all(a.get_legend() is None for a in fig.axes) and len(fig.legends) == 1
+
+
+def test_translation_compare_figure_reads_force_and_position():
+    two_mass = TAMU.parent / "two_mass.toml"
+    fig = slewopt.compare(two_mass, modes=1, mintime_modes=-1, robustness_points=5).plot()
+    labels = [a.get_ylabel() for a in fig.axes if a.get_visible()]
+    assert "force u [N]" in labels and "position error at tf [m]" in labels
+    assert "residual energy at tf [J]" in labels
+    assert not any("torque" in s or "angle" in s for s in labels)

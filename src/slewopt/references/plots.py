@@ -40,7 +40,8 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
             ax_i.plot(sweep.ratios, err * angle_scale, label=name)
             ax_ie.semilogy(sweep.ratios, energy_scale * np.asarray(sweep.residual_energy[name]),
                            label=name)
-        ax_i.set(xlabel="design inertia / plant inertia", ylabel=f"angle error at tf "
+        what = "angle" if effort == "torque" else "position"
+        ax_i.set(xlabel="design inertia / plant inertia", ylabel=f"{what} error at tf "
                  f"[{angle_unit}]", title="Robustness to design inertia")
         ax_ie.set(xlabel="design inertia / plant inertia",
                   ylabel=f"residual energy at tf [{energy_unit}]",
