@@ -16,14 +16,17 @@ def register(sub) -> None:
     p = sub.add_parser("compare", help="compare bang-bang, torque-shaped and input-shaped "
                        "profiles open loop on the flexible model")
     add_problem_argument(p)
-    p.add_argument("--modes", type=int, default=10, metavar="N",
-                   help="flexible modes of the plant (default 10)")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes of the plant (default 10, or all a lumped model has "
+                   "when fewer)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
                    help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
-    p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
+    p.add_argument("--model", choices=MODEL_KINDS, default="fe",
+                   help="modal model: finite elements or exact modes "
+                   "(default fe)")
     p.add_argument("--alpha", type=float, default=None,
                    help="shaping parameter of the torque-shaped and versine profiles "
-                   "(default: the problem's)")
+                   "in [0, 0.25] (default: the problem's maneuver.alpha)")
     p.add_argument("--level", type=float, default=None, metavar="E",
                    help="residual-energy level of the robustness band, in the problem's "
                    "torque unit times rad (default: 1e-3 of bang-bang's)")
@@ -34,7 +37,7 @@ def register(sub) -> None:
                    help="frequency factors of the robustness study over [0.5, 1.5] "
                    "(default 201)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
+    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG; default: none)")
     p.set_defaults(run=run)
 
 

@@ -6,6 +6,7 @@ import sys
 
 from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
+from slewopt.jobs.checks import fit_modes
 from slewopt.jobs.mintime import min_time
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import TRANSCRIPTIONS
@@ -19,27 +20,30 @@ def register(sub) -> None:
     p = sub.add_parser("mintime", help="minimum-time slew by collocation, exact switch times "
                        "and a Pontryagin certificate")
     add_problem_argument(p)
-    p.add_argument("--modes", type=int, default=2, metavar="N",
-                   help="flexible modes (default 2)")
-    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes (default 2, or all a lumped model has when fewer)")
+    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
+                   help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
     p.add_argument("--model", choices=MODEL_KINDS, default="fe",
                    help="modal model: finite elements (fe, default) or the exact "
                    "characteristic-equation modes (exact); lumped problems are exact either way")
     p.add_argument("--method", choices=("auto", "costate", "collocation"), default="auto",
                    help="costate continuation (falling back to collocation: auto, default), "
                    "costate only, or the collocation pipeline")
-    p.add_argument("--transcription", choices=sorted(TRANSCRIPTIONS), default="trapezoidal")
+    p.add_argument("--transcription", choices=sorted(TRANSCRIPTIONS), default="trapezoidal",
+                   help="collocation scheme (default trapezoidal)")
     p.add_argument("--mesh", type=int, default=None, metavar="N",
-                   help="collocation intervals (default: scaled to the highest mode)")
+                   help="collocation intervals, 2 to 20000 (default: scaled to the "
+                   "highest mode)")
     p.add_argument("--rate-limit", type=float, default=None, metavar="R",
                    help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s "
                    "(default: the file's maneuver.torque_rate_limit, if any); solved to exact "
                    "switch times and certified")
     mintime_variants.add_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG)")
+    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG; default: none)")
     p.add_argument("--save", metavar="STEM", help="write STEM.json (summary) and STEM.npz "
-                   "(histories)")
+                   "(histories; default: none)")
     p.set_defaults(run=run)
 
 
@@ -47,8 +51,7 @@ def run(args) -> int:
     """Solve and print the result (text or JSON)."""
     problem = load(args)
     if mintime_variants.wants_variant(args, problem):  # rate-limited or robust: their solver
-        if args.modes < 0:
-            raise ValueError(f"--modes = {args.modes}: must be >= 0")
+        args.modes = fit_modes(problem, args.modes, 2, args.elements)
         modal = modal_model(problem, args.modes, args.model, args.elements)
         per = to_display(1.0, problem.units.torque)
         rate = None if args.rate_limit is None else args.rate_limit / per

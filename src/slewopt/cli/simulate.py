@@ -15,28 +15,41 @@ def register(sub) -> None:
     """Add the ``simulate`` subcommand."""
     p = sub.add_parser("simulate", help="closed-loop slew with law I, II or Eq 20")
     add_problem_argument(p)
-    p.add_argument("--law", choices=LAWS, required=True)
+    p.add_argument("--law", choices=LAWS, required=True,
+                   help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20 "
+                   "(required, no default)")
     p.add_argument("--gains", metavar="G1,G2,G3", default=None,
                    help="gains in the problem's torque unit per rad, per rad/s, and "
                    "dimensionless (default: the paper's, 600,800,0 for law I and 3000,800,0 "
                    "for II, in the problem's torque unit)")
-    p.add_argument("--alpha", type=float, default=None, help="torque-shaping parameter")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="torque-shaping parameter of the reference in [0, 0.25], law II and "
+                   "exact only (default: the problem's maneuver.alpha)")
     p.add_argument("--umax", type=float, default=None,
                    help="torque limit in the problem's torque unit (default: the problem's)")
     p.add_argument("--ideal", action="store_true",
                    help="the exact continuous law on the undamped model: no sampling, sensors, "
                    "friction, noise or disturbance (torque saturation stays)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--modes", type=int, default=10, metavar="N")
-    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the disturbance and gauge noise, >= 0 (default 0)")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes of the plant (default 10, or all a lumped model has "
+                   "when fewer)")
+    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
+                   help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
     p.add_argument("--model", choices=MODEL_KINDS, default="fe", help="modal model (default fe)")
-    p.add_argument("--duration", type=float, default=None, help="seconds (default: problem's)")
-    p.add_argument("--band", type=float, default=0.02, help="settling band, fraction of slew")
+    p.add_argument("--duration", type=float, default=None,
+                   help="length of the run [s] (default: the problem's "
+                   "experiment.duration)")
+    p.add_argument("--band", type=float, default=0.02,
+                   help="settling band, a fraction of the slew in (0, 1) "
+                   "(default 0.02)")
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
                    help="modal damping of the flexible modes (default: "
                    "experiment.damping_ratio, or the structure's with --ideal)")
     p.add_argument("--plant", choices=("linear", "nonlinear"), default="linear",
-                   help="nonlinear: the large-slew model with its higher-order (centrifugal, "
+                   help="linear (default) or nonlinear: the large-slew model with its higher-order "
+                   "(centrifugal, "
                    "Coriolis) terms, integrated by CVODES (slower; --ideal then flies a 2 kHz "
                    "sampled stand-in)")
     p.add_argument("--allow-unstable", action="store_true",
@@ -48,7 +61,8 @@ def register(sub) -> None:
                    help="impulsive hub disturbance at T s of J (problem's torque unit * s), "
                    "e.g. 1.5,10; repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="save the histories (PNG, PDF, SVG)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="save the histories (PNG, PDF, SVG; default: none)")
     p.set_defaults(run=run)
 
 

@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 
+from slewopt.jobs.checks import check_int, check_positive, fit_modes
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
@@ -80,7 +81,7 @@ class ProfileComparison(JobResult):
         return cmp.plot(file, sweep=sweep, angle_unit=unit, angle_scale=to_display(1.0, unit))
 
 
-def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
+def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
             elements: int = DEFAULT_ELEMENTS, model: str = "fe", alpha: float | None = None,
             level: float | None = None, mintime_modes: int = 2,
             robustness_points: int = 201) -> ProfileComparison:
@@ -91,8 +92,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     ----------
     problem : Problem or path
         The problem, or its TOML file.
-    modes : int
-        Flexible modes of the plant.
+    modes : int, optional
+        Flexible modes of the plant, >= 1 (default 10, or all the model has when fewer).
     elements : int
         Finite elements per beam.
     model : str
@@ -116,8 +117,13 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int = 10,
     """
     prob = as_problem(problem)
     refuse_rate_limit(prob, "compare")
-    if modes < 1:
-        raise ValueError(f"--modes = {modes}: must be >= 1")
+    elements = check_int(elements, "--elements", 1)
+    modes = fit_modes(prob, modes, 10, elements, lowest=1)
+    mintime_modes = check_int(mintime_modes, "--mintime-modes", -1)
+    if alpha is not None and not 0 <= alpha <= 0.25:
+        raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
+    if level is not None:
+        check_positive(level, "--level", f"{prob.units.torque} x rad")
     if not (isinstance(robustness_points, int) and robustness_points >= 3):
         raise ValueError(f"--robustness-points = {robustness_points!r}: must be an integer "
                          ">= 3 (the factors must bracket 1)")

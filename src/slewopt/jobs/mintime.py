@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from slewopt.jobs.checks import check_int, fit_modes
 from slewopt.jobs.inputs import as_problem
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.result import MinTimeResult
@@ -22,6 +23,10 @@ from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
 
 __all__ = ["MinTime", "min_time"]
+
+
+MAX_MESH = 20000
+"""Most collocation intervals ``mesh`` may ask (the NLP grows with it)."""
 
 
 class MinTime(JobResult):
@@ -89,7 +94,7 @@ class MinTime(JobResult):
         return self.live.plot(file)
 
 
-def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
+def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", method: str = "auto",
              transcription: str = "trapezoidal", mesh: int | None = None,
              rate_limit: float | None = None,
@@ -100,8 +105,9 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
     ----------
     problem : Problem or path
         The problem, or its TOML file.
-    modes : int
-        Flexible modes of the model (0: the rigid body).
+    modes : int, optional
+        Flexible modes of the model (0: the rigid body; default 2, or all the model has when
+        fewer).
     elements : int
         Finite elements per beam.
     model : str
@@ -113,7 +119,7 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
     transcription : str
         ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
     mesh : int, optional
-        Collocation intervals (default: scaled to the highest mode).
+        Collocation intervals, in [2, 20000] (default: scaled to the highest mode).
     rate_limit : float, optional
         Torque-rate limit ``|du/dt|`` in the problem's torque unit per second (default: the
         problem's ``maneuver.torque_rate_limit``, else none).
@@ -126,8 +132,10 @@ def min_time(problem: Problem | str | os.PathLike, modes: int = 2, *,
         The slew, certified optimal or with the reasons it is not.
     """
     prob = as_problem(problem)
-    if modes < 0:
-        raise ValueError(f"--modes = {modes}: must be >= 0")
+    elements = check_int(elements, "--elements", 1)
+    modes = fit_modes(prob, modes, 2, elements)
+    if mesh is not None:
+        mesh = check_int(mesh, "--mesh", 2, MAX_MESH)
     if transcription not in TRANSCRIPTIONS:
         raise ValueError(f"--transcription = {transcription!r}: must be one of "
                          f"{', '.join(sorted(TRANSCRIPTIONS))}")

@@ -13,7 +13,15 @@ from collections.abc import Sequence
 import numpy as np
 
 from slewopt.design.sampled import critical_damping, sampled_loop_stability
-from slewopt.jobs.inputs import as_problem, gains_si, refuse_rate_limit, with_damping
+from slewopt.jobs.checks import (
+    check_fraction,
+    check_int,
+    check_positive,
+    fit_modes,
+    flag_names,
+    stable_gains,
+)
+from slewopt.jobs.inputs import as_problem, gains_display, refuse_rate_limit, with_damping
 from slewopt.loop.continuous import closed_loop_matrix
 from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
 from slewopt.loop.laws import Gains
@@ -116,7 +124,8 @@ def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
 
 def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              gains: str | Sequence[float] | None = None, alpha: float | None = None,
-             umax: float | None = None, ideal: bool = False, seed: int = 0, modes: int = 10,
+             umax: float | None = None, ideal: bool = False, seed: int = 0,
+             modes: int | None = None,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", duration: float | None = None,
              band: float = 0.02, damping: float | None = None, plant: str = "linear",
              allow_unstable: bool = False, open_loop: bool = False, no_friction: bool = False,
@@ -133,7 +142,8 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         ``G1,G2,G3`` in the problem's torque unit per rad, per rad/s, and dimensionless
         (default: the paper's, 600,800,0 for law I and 3000,800,0 for II and exact).
     alpha : float, optional
-        Torque-shaping parameter of the reference (default: the problem's).
+        Torque-shaping parameter of the reference, in [0, 0.25] (law II and exact only;
+        default: the problem's).
     umax : float, optional
         Torque limit of the actuator and the reference, in the problem's torque unit
         (default: the problem's).
@@ -142,8 +152,8 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         or disturbance (torque saturation stays).
     seed : int
         Seed of the disturbance and gauge noise.
-    modes : int
-        Flexible modes of the plant.
+    modes : int, optional
+        Flexible modes of the plant (default 10, or all the model has when fewer).
     elements : int
         Finite elements per beam.
     model : str
@@ -152,7 +162,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     duration : float, optional
         Length of the run [s] (default: ``experiment.duration``).
     band : float
-        Settling band, a fraction of the slew.
+        Settling band, a fraction of the slew in (0, 1).
     damping : float, optional
         Modal damping ratio of the flexible modes (default: ``experiment.damping_ratio``, or
         the structure's when ``ideal``).
@@ -180,28 +190,51 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         raise ValueError(f"--law = {law!r}: must be one of {', '.join(LAWS)}")
     if plant not in PLANTS:
         raise ValueError(f"--plant = {plant!r}: must be one of {', '.join(PLANTS)}")
+    if alpha is not None:
+        if law == "I":
+            raise ValueError(f"--alpha = {alpha:g}: only for --law II or exact (law I flies no "
+                             "reference torque shape)")
+        if not 0 <= alpha <= 0.25:
+            raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
+    band = check_fraction(band, "--band")
+    seed = check_int(seed, "--seed", 0)
+    elements = check_int(elements, "--elements", 1)
+    if duration is not None:
+        check_positive(duration, "--duration", "s")
     prob = with_damping(base, damping, ideal=ideal)
+    modes = fit_modes(prob, modes, 10, elements)
     u = prob.units
-    g = (0.0, 0.0, 0.0) if open_loop else gains_si(gains, law, u.torque)
-    gset = Gains(*g, allow_unstable=allow_unstable)
-    u_max = None if umax is None else umax / to_display(1.0, u.torque)
+    k_torque = 1.0 / to_display(1.0, u.torque)
+    if open_loop:
+        g = (0.0, 0.0, 0.0)
+    else:
+        gd = gains_display(gains, law)
+        if not allow_unstable:
+            stable_gains(gd, "--gains", u.torque)
+        g = (gd[0] * k_torque, gd[1] * k_torque, gd[2])
+    gset = Gains(*g, allow_unstable=True)
+    u_max = None if umax is None else check_positive(umax, "--umax", u.torque) * k_torque
     impulses = parse_impulses(impulse, u.torque)
     if plant == "nonlinear" and (impulses or no_friction or open_loop):
         raise ValueError("--open-loop, --no-friction and --impulse: with --plant linear only")
     if plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
 
-        result = run_problem_nonlinear(prob, law, gset, n_elements=elements, n_flexible=modes,
-                                       hot=True, ideal=ideal, alpha=alpha, u_max=u_max,
-                                       seed=seed, duration=duration, band_fraction=band)
+        with flag_names(duration="--duration"):
+            result = run_problem_nonlinear(prob, law, gset, n_elements=elements,
+                                           n_flexible=modes, hot=True, ideal=ideal, alpha=alpha,
+                                           u_max=u_max, seed=seed, duration=duration,
+                                           band_fraction=band)
         modal = result.modal
     else:
         if model not in MODEL_KINDS:
             raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
         modal = modal_model(prob, modes, model, elements)
-        result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
-                             seed=seed, duration=duration, band_fraction=band,
-                             impulses=impulses, friction=not no_friction, open_loop=open_loop)
+        with flag_names(duration="--duration"):
+            result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
+                                 seed=seed, duration=duration, band_fraction=band,
+                                 impulses=impulses, friction=not no_friction,
+                                 open_loop=open_loop)
     met = result.metrics.member(0)
     cfg = result.config
     continuous = ideal and plant == "linear"  # the nonlinear ideal run is sampled

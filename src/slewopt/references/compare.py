@@ -235,10 +235,15 @@ def compare_profiles(
     if after is None:
         after = 2 * 2 * np.pi / modal.omega[1] if modal.n_modes > 1 else 0.0
     residual0 = float(modal.energy(final_states(modal, profiles[:1])[0]))
-    level = 1e-3 * residual0 if level is None else float(level)
-    if not level > 0:
-        raise ValueError(f"level = {level!r}: must be > 0 (the first profile leaves no "
-                         "residual energy; give a level explicitly)")
+    if level is not None:
+        level = float(level)
+        if not (np.isfinite(level) and level > 0):
+            raise ValueError(f"level = {level:g}: must be a finite number > 0")
+    else:
+        level = 1e-3 * residual0
+        if not level > 0:
+            raise ValueError("level: the first profile leaves no residual energy, so its "
+                             "1e-3 default is 0; give a level explicitly")
     metrics = []
     for prof in profiles:
         r = open_loop_response(modal, prof, after=after)

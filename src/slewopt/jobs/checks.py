@@ -1,0 +1,106 @@
+"""Checks of the numbers a job is given, with messages naming the command-line flag (the
+Python keyword is the flag without ``--``, dashes as underscores) and the value as typed."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator
+
+from slewopt.model import build_model
+from slewopt.problem.spec import LumpedStructure, Problem
+
+__all__ = ["check_fraction", "check_int", "check_positive", "fit_modes", "flag_names",
+           "stable_gains"]
+
+
+def _shown(value) -> str:
+    """``value`` as a person typed it (no numpy repr)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            return repr(value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def check_int(value, flag: str, lo: int, hi: int | None = None) -> int:
+    """``value`` as an integer in ``[lo, hi]`` (``hi=None``: no upper bound), else ValueError."""
+    ok = hasattr(value, "__index__") and not isinstance(value, bool)
+    if ok:
+        value = int(value)
+        ok = value >= lo and (hi is None or value <= hi)
+    if not ok:
+        allowed = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ValueError(f"{flag} = {_shown(value)}: must be an integer {allowed}")
+    return value
+
+
+def check_positive(value, flag: str, unit: str = "", *, zero: bool = False) -> float:
+    """``value`` as a finite number > 0 (``>= 0`` when ``zero``), else ValueError."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and (v >= 0 if zero else v > 0)):
+        unit = f" [{unit}]" if unit else ""
+        raise ValueError(f"{flag} = {_shown(value)}: must be a finite number "
+                         f"{'>= 0' if zero else '> 0'}{unit}")
+    return v
+
+
+def check_fraction(value, flag: str) -> float:
+    """``value`` as a fraction in (0, 1), else ValueError."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not 0 < v < 1:
+        raise ValueError(f"{flag} = {_shown(value)}: must be a fraction in (0, 1) "
+                         "(0.02 is a 2 % band)")
+    return v
+
+
+def fit_modes(problem: Problem, modes: int | None, default: int, elements: int,
+              *, lowest: int = 0, flag: str = "--modes") -> int:
+    """The flexible modes to keep: ``modes``, or ``min(default, what the model has)`` when not
+    given; a given ``modes`` the model does not have is refused, naming the maximum."""
+    lumped = isinstance(problem.structure, LumpedStructure)
+    if not lumped:
+        check_int(elements, "--elements", 1)
+    top = build_model(problem, elements).n_dof - 1
+    if modes is None:
+        return max(min(default, top), lowest)
+    modes = check_int(modes, flag, lowest)
+    if modes > top:
+        why = (f"the lumped model of {problem.name} has {top} flexible mode"
+               f"{'' if top == 1 else 's'}" if lumped else
+               f"at most {top} with --elements {elements} (more elements allow more modes)")
+        raise ValueError(f"{flag} = {modes}: must be an integer in [{lowest}, {top}] ({why})")
+    return modes
+
+
+@contextlib.contextmanager
+def flag_names(**names: str) -> Iterator[None]:
+    """Re-raise a library ValueError that starts with an internal name (a keyword of
+    ``names``) with the command-line flag (its value) instead."""
+    try:
+        yield
+    except ValueError as exc:
+        text = str(exc)
+        for internal, flag in names.items():
+            if text.startswith(f"{internal} ="):
+                raise ValueError(flag + text[len(internal):]) from None
+        raise
+
+
+def stable_gains(gains, flag: str, torque_unit: str) -> None:
+    """Refuse gains (the problem's units) outside Eq 11's Lyapunov-stable region."""
+    g1, g2, g3 = gains
+    bad = [f"g{i} = {_shown(v)} must be {need}" for i, (v, ok, need) in enumerate(
+        ((g1, g1 >= 0, ">= 0"), (g2, g2 >= 0, ">= 0"), (g3, g3 > -4, "> -4")), 1) if not ok]
+    if bad:
+        raise ValueError(f"{flag} = {_shown(g1)},{_shown(g2)},{_shown(g3)} ({torque_unit}/rad, "
+                         f"{torque_unit}*s/rad, -): outside the Lyapunov-stable region of Eq 11 "
+                         f"({'; '.join(bad)}); --allow-unstable (allow_unstable=True in Python) "
+                         "flies it anyway")
