@@ -16,7 +16,8 @@ def register(sub) -> None:
     p = sub.add_parser("tune", help="search g1, g2 (g3) inside the Lyapunov-stable region, "
                        "then validate over plant errors")
     add_problem_argument(p)
-    p.add_argument("--law", choices=("I", "II"), required=True)
+    p.add_argument("--law", choices=("I", "II"), required=True,
+                   help="I: fixed-point; II: rigid torque-shaped reference (required)")
     p.add_argument("--objective", choices=sorted(OBJECTIVES), default=None,
                    help="what to minimize (default: the problem's [tuning] objective, else "
                    "settling_time)")
@@ -24,9 +25,9 @@ def register(sub) -> None:
                    help="overshoot bound in the problem's angle unit, deg for tamu1991 "
                    "(default: the problem's [tuning], else none)")
     p.add_argument("--max-settling", type=float, default=None, metavar="S",
-                   help="settling-time bound (default: the problem's [tuning], else none)")
+                   help="settling-time bound [s], > 0 (default: the problem's [tuning], else none)")
     p.add_argument("--max-saturation", type=float, default=None, metavar="S",
-                   help="bound on the time at the torque limit (default: [tuning], else none)")
+                   help="bound on the time at the torque limit [s] (default: [tuning], else none)")
     p.add_argument("--min-margin", type=float, default=None,
                    help="required 1 - spectral radius of the sampled loop (default: [tuning], "
                    "else 1e-3)")
@@ -35,9 +36,10 @@ def register(sub) -> None:
     p.add_argument("--g1-max", type=float, default=None,
                    help="upper bound of g1 in the problem's torque unit per rad "
                    "(default: 10x the torque limit per rad)")
-    p.add_argument("--g2-max", type=float, default=None,
+    p.add_argument("--g2-max", type=float, default=None, metavar="G2",
                    help="upper bound of g2, torque unit per rad/s (default: 5x the torque limit)")
-    p.add_argument("--tune-g3", action="store_true", help="also search g3 in [-3.5, 4]")
+    p.add_argument("--tune-g3", action="store_true",
+                   help="also search g3 (dimensionless) in [-3.5, 4]")
     p.add_argument("--alpha", type=float, default=None,
                    help="law II: the reference's alpha (default: the problem's)")
     p.add_argument("--umax", type=float, default=None, metavar="U",
@@ -59,29 +61,35 @@ def register(sub) -> None:
                    "(robust_* objectives, Pareto front against robustness)")
     p.add_argument("--worst-case", action="store_true",
                    help="with --robust: check overshoot and settling on the worst corner")
-    p.add_argument("--draws", type=int, default=100, metavar="N")
+    p.add_argument("--draws", type=int, default=100, metavar="N",
+                   help="Monte Carlo plant draws of the validation, >= 1 (default 100)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="length of every run [s] (default: experiment.duration); the "
                    "residual vibration energy is measured at its end")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--modes", type=int, default=6, metavar="N")
-    p.add_argument("--elements", type=int, default=12, metavar="NE")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the search, the noise and the draws, >= 0 (default 0)")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes (default 6, or all a lumped model has when fewer)")
+    p.add_argument("--elements", type=int, default=12, metavar="NE",
+                   help="finite elements per beam (default 12)")
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
                    help="modal damping of the flexible modes (default: "
                    "experiment.damping_ratio, or the structure's with --ideal)")
     p.add_argument("--popsize", type=int, default=16,
-                   help="population per free gain (default 16)")
-    p.add_argument("--generations", type=int, default=15)
+                   help="population per free gain, >= 2 (default 16)")
+    p.add_argument("--generations", type=int, default=15,
+                   help="generations of the differential-evolution search, >= 1 (default 15)")
     p.add_argument("--ideal", action="store_true", help="search in the ideal setting (undamped "
                    "model, exact sensors, no friction or noise; flown as a 2 kHz sampled "
                    "stand-in of the continuous law, batched); the validation is always realistic")
     p.add_argument("--gains", metavar="G1,G2,G3", default=None,
                    help="skip the search: evaluate and validate these gains (problem units), "
-                   "e.g. the paper's hand-tuned ones")
+                   "e.g. the paper's hand-tuned ones (default: search)")
     p.add_argument("--save", metavar="STEM", help="write STEM.npz (every evaluated point, its "
                    "objective, constraint violation and metrics, the winner, the validation "
-                   "metrics) and STEM.csv (every evaluated point, SI units)")
-    p.add_argument("--plot", metavar="FILE", help="save the search and validation figure")
+                   "metrics) and STEM.csv (every evaluated point, SI units; default: none)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="save the search and validation figure (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 

@@ -11,7 +11,7 @@ from slewopt.model import build_model
 from slewopt.problem.spec import LumpedStructure, Problem
 
 __all__ = ["check_fraction", "check_int", "check_positive", "fit_modes", "flag_names",
-           "stable_gains"]
+           "parse_pair", "stable_gains"]
 
 
 def _shown(value) -> str:
@@ -94,13 +94,26 @@ def flag_names(**names: str) -> Iterator[None]:
         raise
 
 
-def stable_gains(gains, flag: str, torque_unit: str) -> None:
-    """Refuse gains (the problem's units) outside Eq 11's Lyapunov-stable region."""
+def stable_gains(gains, flag: str, torque_unit: str, *, can_allow: bool = False) -> None:
+    """Refuse gains (the problem's units) outside Eq 11's Lyapunov-stable region
+    (``can_allow``: the job has ``allow_unstable``, ``--allow-unstable``; say so)."""
     g1, g2, g3 = gains
     bad = [f"g{i} = {_shown(v)} must be {need}" for i, (v, ok, need) in enumerate(
         ((g1, g1 >= 0, ">= 0"), (g2, g2 >= 0, ">= 0"), (g3, g3 > -4, "> -4")), 1) if not ok]
     if bad:
         raise ValueError(f"{flag} = {_shown(g1)},{_shown(g2)},{_shown(g3)} ({torque_unit}/rad, "
                          f"{torque_unit}*s/rad, -): outside the Lyapunov-stable region of Eq 11 "
-                         f"({'; '.join(bad)}); --allow-unstable (allow_unstable=True in Python) "
-                         "flies it anyway")
+                         f"({'; '.join(bad)})" + ("; --allow-unstable (allow_unstable=True in "
+                                                  "Python) flies it anyway" if can_allow else ""))
+
+
+def parse_pair(value, flag: str) -> tuple[float, float]:
+    """Two numbers ``LO,HI`` (a text ``"LO,HI"`` or ``"LO HI"``, or a pair), finite."""
+    parts = value.replace(",", " ").split() if isinstance(value, str) else value
+    try:
+        lo, hi = (float(v) for v in parts)
+    except (TypeError, ValueError):
+        raise ValueError(f"{flag} = {value!r}: must be two numbers LO,HI") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"{flag} = {value!r}: must be two finite numbers LO,HI")
+    return lo, hi

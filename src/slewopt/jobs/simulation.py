@@ -210,7 +210,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     else:
         gd = gains_display(gains, law)
         if not allow_unstable:
-            stable_gains(gd, "--gains", u.torque)
+            stable_gains(gd, "--gains", u.torque, can_allow=True)
         g = (gd[0] * k_torque, gd[1] * k_torque, gd[2])
     gset = Gains(*g, allow_unstable=True)
     u_max = None if umax is None else check_positive(umax, "--umax", u.torque) * k_torque

@@ -31,7 +31,20 @@ from slewopt.design.search import (
     tune_gains,
 )
 from slewopt.design.validate import Validation, validate_design
-from slewopt.jobs.inputs import as_problem, gains_si, refuse_rate_limit, with_damping
+from slewopt.jobs.checks import (
+    check_int,
+    check_positive,
+    fit_modes,
+    parse_pair,
+    stable_gains,
+)
+from slewopt.jobs.inputs import (
+    as_problem,
+    gains_display,
+    gains_si,
+    refuse_rate_limit,
+    with_damping,
+)
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.laws import Gains
 from slewopt.loop.plant import FrictionPlant
@@ -44,14 +57,6 @@ __all__ = ["TUNE_LAWS", "Tuning", "ValidationReport", "tune", "validate"]
 
 TUNE_LAWS = ("I", "II")
 Pair = str | Sequence[float]
-
-
-def _pair(value: Pair, name: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in (value.split(",") if isinstance(value, str) else value))
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r}: must be two numbers LO,HI") from None
-    return lo, hi
 
 
 def _shape_options(law, problem, k, alpha, umax, tune_alpha, tune_umax, umax_range, max_mu):
@@ -69,17 +74,17 @@ def _shape_options(law, problem, k, alpha, umax, tune_alpha, tune_umax, umax_ran
         return None, None, None
     alpha = m.alpha if alpha is None else alpha
     if not 0 <= alpha < 0.25:
-        raise ValueError(f"--alpha = {alpha!r}: must be in [0, 0.25)")
+        raise ValueError(f"--alpha = {float(alpha):g}: must be in [0, 0.25)")
     u_ref = limit if umax is None else umax * k
     if not 0 < u_ref <= limit * (1 + 1e-12):
-        raise ValueError(f"--umax = {umax!r}: must be in (0, torque_limit = "
+        raise ValueError(f"--umax = {float(umax):g}: must be in (0, torque_limit = "
                          f"{limit / k:g}] (the reference never asks more than the actuator)")
     rng = None
     if tune_umax:
         lo, hi = (0.5 * limit, limit) if umax_range is None else (
-            v * k for v in _pair(umax_range, "--umax-range"))
+            v * k for v in parse_pair(umax_range, "--umax-range"))
         if not 0 < lo < hi <= limit * (1 + 1e-12):
-            raise ValueError(f"--umax-range = {umax_range!r}: need 0 < LO < HI <= "
+            raise ValueError(f"--umax-range = {lo / k:g},{hi / k:g}: need 0 < LO < HI <= "
                              f"torque_limit = {limit / k:g}")
         rng = (lo, hi)
     elif umax_range is not None:
@@ -95,12 +100,14 @@ def _constraints(problem, law, *, max_overshoot, max_settling, max_saturation, m
     t = problem.tuning
     k_ang = 1.0 / to_display(1.0, problem.units.angle)
 
-    def pick(flag, from_file, scale=1.0):
+    def pick(flag, from_file, scale=1.0, name="", unit="", zero=True):
         if flag is not None:
-            return float(flag) * scale
+            return check_positive(flag, name, unit, zero=zero) * scale
         return None if no_constraints else from_file
 
-    mu = None if law != "II" and max_mu is None else pick(max_mu, t.max_mu, k_ang)
+    ang = problem.units.angle
+    mu = None if law != "II" and max_mu is None else pick(max_mu, t.max_mu, k_ang, "--max-mu",
+                                                          f"{ang}/s")
     if min_margin is not None:
         if not 0 <= min_margin < 1:
             raise ValueError(f"--min-margin = {min_margin!r}: must be in [0, 1) (1 - the "
@@ -109,9 +116,9 @@ def _constraints(problem, law, *, max_overshoot, max_settling, max_saturation, m
     else:
         margin = 1e-3 if no_constraints else t.min_stability_margin
     return Constraints(
-        max_overshoot=pick(max_overshoot, t.max_overshoot, k_ang),
-        max_settling=pick(max_settling, t.max_settling),
-        max_saturation=pick(max_saturation, t.max_saturation),
+        max_overshoot=pick(max_overshoot, t.max_overshoot, k_ang, "--max-overshoot", ang),
+        max_settling=pick(max_settling, t.max_settling, 1.0, "--max-settling", "s", zero=False),
+        max_saturation=pick(max_saturation, t.max_saturation, 1.0, "--max-saturation", "s"),
         min_stability_margin=margin, max_mu=mu, worst_case=worst_case)
 
 
@@ -319,7 +326,8 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
          alpha: float | None = None, umax: float | None = None, tune_alpha: bool = False,
          tune_umax: bool = False, umax_range: Pair | None = None,
          max_mu: float | None = None, robust: bool = False, worst_case: bool = False,
-         draws: int = 100, duration: float | None = None, seed: int = 0, modes: int = 6,
+         draws: int = 100, duration: float | None = None, seed: int = 0,
+         modes: int | None = None,
          elements: int = 12, damping: float | None = None, popsize: int = 16,
          generations: int = 15, ideal: bool = False, gains: Pair | None = None,
          progress: Callable[[str], None] | None = None) -> Tuning:
@@ -373,8 +381,8 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
         Length of every run [s] (default: ``experiment.duration``).
     seed : int
         Seed of the search, the noise and the draws.
-    modes : int
-        Flexible modes.
+    modes : int, optional
+        Flexible modes (default 6, or all the model has when fewer).
     elements : int
         Finite elements per beam.
     damping : float, optional
@@ -407,6 +415,12 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
                                          umax_range, max_mu)
     if worst_case and not robust:
         raise ValueError("--worst-case: only with --robust")
+    elements = check_int(elements, "--elements", 1)
+    modes = fit_modes(prob, modes, 6, elements)
+    draws = check_int(draws, "--draws", 1)
+    seed = check_int(seed, "--seed", 0)
+    popsize = check_int(popsize, "--popsize", 2)
+    generations = check_int(generations, "--generations", 1)
     if gains is not None:
         search_only = [f for f, on in (("--tune-alpha", tune_alpha), ("--tune-umax", tune_umax),
                                        ("--tune-g3", tune_g3), ("--g1-max", g1_max is not None),
@@ -416,7 +430,7 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
                              "(which evaluates and validates the given design)")
     for flag, value in (("--g1-max", g1_max), ("--g2-max", g2_max), ("--duration", duration)):
         if value is not None and not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{flag} = {value!r}: must be a finite number > 0")
+            raise ValueError(f"{flag} = {value:g}: must be a finite number > 0")
     box = GainBox(g1=(0.0, g1_max * k if g1_max is not None else 10 * umax_limit),
                   g2=(0.0, g2_max * k if g2_max is not None else 5 * umax_limit),
                   g3=(-3.5, 4.0) if tune_g3 else None,
@@ -432,7 +446,9 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
                  robust=robust, model_problem=base)
     say = progress or (lambda _m: None)
     if gains is not None:
-        given = Gains(*gains_si(gains, law, u.torque))
+        gd = gains_display(gains, law)
+        stable_gains(gd, "--gains", u.torque)
+        given = Gains(gd[0] * k, gd[1] * k, gd[2])
         res = evaluate_fixed(case, given.as_array(), objective, cons)
     else:
         res = tune_gains(case, box, objective=objective, constraints=cons, seed=seed,
@@ -525,7 +541,8 @@ def _report(problem, law, objective, res, val, n_plants, val_damping) -> dict:
 
 
 def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
-             law: str | None = None, draws: int = 100, seed: int = 0, modes: int = 6,
+             law: str | None = None, draws: int = 100, seed: int = 0,
+             modes: int | None = None,
              elements: int = 12, alpha: float | None = None, umax: float | None = None,
              max_overshoot: float | None = None, max_settling: float | None = None,
              max_saturation: float | None = None, no_constraints: bool = False,
@@ -548,8 +565,8 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         Plant draws.
     seed : int
         Seed of the draws, noise and disturbances.
-    modes : int
-        Flexible modes.
+    modes : int, optional
+        Flexible modes (default 6, or all the model has when fewer).
     elements : int
         Finite elements per beam.
     alpha : float, optional
@@ -593,11 +610,16 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         law = "II" if law is None else law
         if law not in TUNE_LAWS:
             raise ValueError(f"law = {law!r}: must be one of {', '.join(TUNE_LAWS)}")
+        gd = gains_display(design, law, flag="design")
+        stable_gains(gd, "design", u.torque)
         g = np.array(gains_si(design, law, u.torque, flag="design"))
-        Gains(*g)  # inside the Lyapunov-stable region, or a clear error
         a_win, u_win, _ = _shape_options(law, base, k, alpha, umax, False, False, None, None)
     if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"--duration = {duration!r}: must be a finite number > 0")
+        raise ValueError(f"--duration = {duration:g}: must be a finite number > 0 [s]")
+    elements = check_int(elements, "--elements", 1)
+    modes = fit_modes(base, modes, 6, elements)
+    draws = check_int(draws, "--draws", 1)
+    seed = check_int(seed, "--seed", 0)
     cons = _constraints(base, law, max_overshoot=max_overshoot, max_settling=max_settling,
                         max_saturation=max_saturation, min_margin=None, max_mu=None,
                         no_constraints=no_constraints, worst_case=False)
