@@ -56,9 +56,16 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_output_path(value, flag, FIGURE_FORMATS if dest in _FIGURE_OUTPUTS else None)
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``prog: error: ...``), no usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="slewopt",
         description="Near-minimum-time slews of flexible structures (Junkins, Rahman & Bang 1991).",
     )

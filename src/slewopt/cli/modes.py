@@ -6,6 +6,7 @@ import numpy as np
 
 from slewopt.cli.check import derived_quantities
 from slewopt.cli.common import add_problem_argument, dumps, load, table
+from slewopt.jobs.checks import check_elements, fit_modes
 from slewopt.model import DEFAULT_ELEMENTS, build_model
 from slewopt.model.frequencies import compare_frequencies
 
@@ -15,8 +16,9 @@ def register(sub) -> None:
     p = sub.add_parser("modes", help="coupled and clamped natural frequencies, "
                        "discretized against exact")
     add_problem_argument(p)
-    p.add_argument("--modes", type=int, default=6, metavar="N",
-                   help="number of flexible modes (default 6)")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="number of flexible modes (default 6, or all a lumped model has when "
+                   "fewer)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
                    help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -26,11 +28,9 @@ def register(sub) -> None:
 def run(args) -> int:
     """Print the frequency table (text or JSON)."""
     problem = load(args)
-    if args.modes < 1:
-        raise ValueError(f"--modes = {args.modes}: must be >= 1")
-    if args.elements < 1:
-        raise ValueError(f"--elements = {args.elements}: must be >= 1")
-    model = build_model(problem, args.elements)
+    elements = check_elements(args.elements)
+    args.modes = fit_modes(problem, args.modes, 6, elements, lowest=1)
+    model = build_model(problem, elements)
     cmp = compare_frequencies(problem.structure, model, args.modes)
     hz = 1.0 / (2 * np.pi)
     d = derived_quantities(problem)

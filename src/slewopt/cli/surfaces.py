@@ -15,22 +15,31 @@ def register(sub) -> None:
     p = sub.add_parser("surfaces", help="maneuver time (Fig 5) and residual energy (Fig 6) "
                        "over alpha and u_max")
     add_problem_argument(p)
-    p.add_argument("--modes", type=int, default=6, metavar="N",
-                   help="flexible modes (default 6, as the paper)")
-    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE")
-    p.add_argument("--grid", type=int, default=50, metavar="N", help="points per axis (50)")
-    p.add_argument("--alpha-max", type=float, default=0.24, help="largest alpha (0.24)")
-    p.add_argument("--umax-range", type=float, nargs=2, default=(0.25, 2.5),
-                   metavar=("LO", "HI"), help="u_max range as multiples of the problem's")
-    p.add_argument("--family", choices=sorted(FAMILIES), default="torque-shaped")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes (default 6, as the paper, or all a lumped model has "
+                   "when fewer)")
+    p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
+                   help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
+    p.add_argument("--grid", type=int, default=50, metavar="N",
+                   help="points per axis, 2 to 1000 (default 50)")
+    p.add_argument("--alpha-max", type=float, default=0.24,
+                   help="largest alpha, in (0, 0.25) (default 0.24)")
+    p.add_argument("--umax-range", nargs="+", default=None, metavar="LO,HI",
+                   help="u_max range as multiples of the problem's torque limit (default "
+                   "0.25,2.5; the older form LO HI is accepted too)")
+    p.add_argument("--family", choices=sorted(FAMILIES), default="torque-shaped",
+                   help="reference family (default torque-shaped)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="save Figs 5 and 6 (PNG, PDF, SVG)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="save Figs 5 and 6 (PNG, PDF, SVG; default: none)")
     p.add_argument("--mu-gains", metavar="G1,G2,G3", default=None,
                    help="also compute Fig 7, max mu of Eq 22 along each reference, for these "
-                   "law II gains (problem units, g2 > 0), e.g. 3000,800,0")
+                   "law II gains (problem units, g2 > 0), e.g. 3000,800,0 "
+                   "(default: none)")
     p.add_argument("--mu-rate", type=float, default=1000.0, metavar="HZ",
-                   help="samples per second along each reference for Fig 7 (1000)")
-    p.add_argument("--plot-mu", metavar="FILE", help="save Fig 7 (needs --mu-gains)")
+                   help="samples per second [Hz] along each reference for Fig 7 "
+                   "(default 1000)")
+    p.add_argument("--plot-mu", metavar="FILE", help="save Fig 7 (needs --mu-gains; default: none)")
     p.set_defaults(run=run)
 
 
@@ -38,8 +47,9 @@ def run(args) -> int:
     """Compute the surfaces; print a summary (text or JSON), optionally save the figure."""
     if args.plot_mu and not args.mu_gains:
         raise ValueError("--plot-mu: needs --mu-gains (Fig 7 depends on the gains)")
+    umax_range = (0.25, 2.5) if args.umax_range is None else " ".join(args.umax_range)
     res = surfaces(load(args), modes=args.modes, elements=args.elements, grid=args.grid,
-                   alpha_max=args.alpha_max, umax_range=args.umax_range, family=args.family,
+                   alpha_max=args.alpha_max, umax_range=umax_range, family=args.family,
                    mu_gains=args.mu_gains, mu_rate=args.mu_rate)
     if args.plot:
         res.plot(args.plot)

@@ -10,8 +10,8 @@ from collections.abc import Iterator
 from slewopt.model import build_model
 from slewopt.problem.spec import LumpedStructure, Problem
 
-__all__ = ["check_fraction", "check_int", "check_positive", "fit_modes", "flag_names",
-           "parse_pair", "stable_gains"]
+__all__ = ["MAX_ELEMENTS", "check_elements", "check_fraction", "check_int", "check_positive",
+           "fit_modes", "flag_names", "parse_pair", "stable_gains"]
 
 
 def _shown(value) -> str:
@@ -61,13 +61,22 @@ def check_fraction(value, flag: str) -> float:
     return v
 
 
+MAX_ELEMENTS = 400
+"""Most finite elements per beam a job builds (the model's size grows with it)."""
+
+
+def check_elements(elements) -> int:
+    """``--elements`` as an integer in ``[1, MAX_ELEMENTS]``, else ValueError."""
+    return check_int(elements, "--elements", 1, MAX_ELEMENTS)
+
+
 def fit_modes(problem: Problem, modes: int | None, default: int, elements: int,
               *, lowest: int = 0, flag: str = "--modes") -> int:
     """The flexible modes to keep: ``modes``, or ``min(default, what the model has)`` when not
     given; a given ``modes`` the model does not have is refused, naming the maximum."""
     lumped = isinstance(problem.structure, LumpedStructure)
     if not lumped:
-        check_int(elements, "--elements", 1)
+        check_elements(elements)
     top = build_model(problem, elements).n_dof - 1
     if modes is None:
         return max(min(default, top), lowest)
@@ -75,7 +84,7 @@ def fit_modes(problem: Problem, modes: int | None, default: int, elements: int,
     if modes > top:
         why = (f"the lumped model of {problem.name} has {top} flexible mode"
                f"{'' if top == 1 else 's'}" if lumped else
-               f"at most {top} with --elements {elements} (more elements allow more modes)")
+               f"the model with --elements {elements} has {top}; more elements allow more")
         raise ValueError(f"{flag} = {modes}: must be an integer in [{lowest}, {top}] ({why})")
     return modes
 

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from slewopt.jobs.checks import check_int, check_positive, fit_modes
+from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
@@ -117,7 +117,7 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     """
     prob = as_problem(problem)
     refuse_rate_limit(prob, "compare")
-    elements = check_int(elements, "--elements", 1)
+    elements = check_elements(elements)
     modes = fit_modes(prob, modes, 10, elements, lowest=1)
     mintime_modes = check_int(mintime_modes, "--mintime-modes", -1)
     if alpha is not None and not 0 <= alpha <= 0.25:

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from slewopt.jobs.checks import check_int, fit_modes
+from slewopt.jobs.checks import check_elements, check_int, fit_modes
 from slewopt.jobs.inputs import as_problem
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.result import MinTimeResult
@@ -132,7 +132,7 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
         The slew, certified optimal or with the reasons it is not.
     """
     prob = as_problem(problem)
-    elements = check_int(elements, "--elements", 1)
+    elements = check_elements(elements)
     modes = fit_modes(prob, modes, 2, elements)
     if mesh is not None:
         mesh = check_int(mesh, "--mesh", 2, MAX_MESH)

@@ -14,6 +14,7 @@ import numpy as np
 
 from slewopt.design.sampled import critical_damping, sampled_loop_stability
 from slewopt.jobs.checks import (
+    check_elements,
     check_fraction,
     check_int,
     check_positive,
@@ -198,7 +199,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
             raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
     band = check_fraction(band, "--band")
     seed = check_int(seed, "--seed", 0)
-    elements = check_int(elements, "--elements", 1)
+    elements = check_elements(elements)
     if duration is not None:
         check_positive(duration, "--duration", "s")
     prob = with_damping(base, damping, ideal=ideal)

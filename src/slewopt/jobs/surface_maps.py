@@ -11,6 +11,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from slewopt.design.sweeps import mu_surface
+from slewopt.jobs.checks import (
+    check_elements,
+    check_int,
+    check_positive,
+    fit_modes,
+    parse_pair,
+)
 from slewopt.jobs.inputs import as_problem, gains_display, gains_si, refuse_rate_limit
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.problem.spec import Problem
@@ -98,9 +105,9 @@ class SurfaceGrid(JobResult):
         return mu.plot(file, torque_unit=unit, torque_scale=to_display(1.0, unit))
 
 
-def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
+def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
              elements: int = DEFAULT_ELEMENTS, grid: int = 50, alpha_max: float = 0.24,
-             umax_range: Sequence[float] = (0.25, 2.5), family: str = "torque-shaped",
+             umax_range: str | Sequence[float] = (0.25, 2.5), family: str = "torque-shaped",
              mu_gains: str | Sequence[float] | None = None,
              mu_rate: float = 1000.0) -> SurfaceGrid:
     """Maneuver time (Fig 5) and residual energy (Fig 6) over alpha and u_max
@@ -110,16 +117,16 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
     ----------
     problem : Problem or path
         The problem, or its TOML file.
-    modes : int
-        Flexible modes.
+    modes : int, optional
+        Flexible modes (default 6, or all the model has when fewer).
     elements : int
         Finite elements per beam.
     grid : int
-        Points per axis.
+        Points per axis, in [2, 1000].
     alpha_max : float
         Largest alpha, in (0, 0.25).
-    umax_range : pair of float
-        ``LO, HI`` of u_max as multiples of the problem's torque limit.
+    umax_range : str or pair of float
+        ``LO, HI`` (or a text ``"LO,HI"``) of u_max as multiples of the problem's torque limit.
     family : str
         ``"torque-shaped"`` or ``"versine"``.
     mu_gains : str or sequence of float, optional
@@ -135,13 +142,16 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int = 6,
     """
     prob = as_problem(problem)
     refuse_rate_limit(prob, "surfaces")
-    if grid < 2:
-        raise ValueError(f"--grid = {grid}: must be >= 2")
+    grid = check_int(grid, "--grid", 2, 1000)
     if not 0 < alpha_max < 0.25:
-        raise ValueError(f"--alpha-max = {alpha_max}: must be in (0, 0.25)")
-    lo, hi = (float(v) for v in umax_range)
+        raise ValueError(f"--alpha-max = {alpha_max:g}: must be in (0, 0.25)")
+    lo, hi = parse_pair(umax_range, "--umax-range")
     if not 0 < lo < hi:
-        raise ValueError(f"--umax-range = {lo} {hi}: need 0 < LO < HI")
+        raise ValueError(f"--umax-range = {lo:g},{hi:g}: need 0 < LO < HI (multiples of the "
+                         "problem's torque limit)")
+    check_positive(mu_rate, "--mu-rate", "Hz")
+    elements = check_elements(elements)
+    modes = fit_modes(prob, modes, 6, elements)
     if family not in FAMILIES:
         raise ValueError(f"--family = {family!r}: must be one of {', '.join(sorted(FAMILIES))}")
     m = prob.maneuver

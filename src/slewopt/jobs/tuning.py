@@ -32,6 +32,7 @@ from slewopt.design.search import (
 )
 from slewopt.design.validate import Validation, validate_design
 from slewopt.jobs.checks import (
+    check_elements,
     check_int,
     check_positive,
     fit_modes,
@@ -415,7 +416,7 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
                                          umax_range, max_mu)
     if worst_case and not robust:
         raise ValueError("--worst-case: only with --robust")
-    elements = check_int(elements, "--elements", 1)
+    elements = check_elements(elements)
     modes = fit_modes(prob, modes, 6, elements)
     draws = check_int(draws, "--draws", 1)
     seed = check_int(seed, "--seed", 0)
@@ -616,7 +617,7 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         a_win, u_win, _ = _shape_options(law, base, k, alpha, umax, False, False, None, None)
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"--duration = {duration:g}: must be a finite number > 0 [s]")
-    elements = check_int(elements, "--elements", 1)
+    elements = check_elements(elements)
     modes = fit_modes(base, modes, 6, elements)
     draws = check_int(draws, "--draws", 1)
     seed = check_int(seed, "--seed", 0)
