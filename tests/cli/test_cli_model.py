@@ -66,4 +66,4 @@ def test_bad_problem_is_a_clear_error(capsys, tmp_path):
     assert code == 2
     assert "hub.inertia" in err and "-8 ozf*in*s^2" in err
     code, _, err = run(capsys, "modes", TAMU, "--modes", "500", "--elements", "4")
-    assert code == 2 and "n_modes" in err
+    assert code == 2 and "--modes = 500: must be an integer in [1, 8]" in err  # not n_modes
