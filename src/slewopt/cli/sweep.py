@@ -18,14 +18,15 @@ def register(sub) -> None:
                    "problems/sweeps/design_study.toml")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="results folder (created; rerun the same command to resume)")
-    p.add_argument("--backend", choices=("serial", "processes", "dask"), default="serial")
+    p.add_argument("--backend", choices=("serial", "processes", "dask"), default="serial",
+                   help="where the tasks run (default serial)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="with --backend dask: an existing cluster's scheduler, e.g. "
                    "tcp://host:8786 (default: start a LocalCluster and close it at the end)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local pool or LocalCluster (default: cores)")
     p.add_argument("--max-tasks", type=int, default=None, metavar="N",
-                   help="run only the first N tasks (to try a spec)")
+                   help="run only the first N tasks (to try a spec; default: all)")
     p.add_argument("--level", type=float, default=0.95,
                    help="confidence level of the intervals (default 0.95)")
     p.add_argument("--plot", metavar="FILE", help="save a figure: each main metric over the "
