@@ -45,7 +45,7 @@ def command_lines(draw):
     argv = [kind, draw(st.sampled_from(PROBLEMS))]
     given_flags = []
     if kind == "check":
-        return argv + ["--json"], given_flags
+        return [*argv, "--json"], given_flags
     flags = MODES_FLAGS if kind == "modes" else SIM_FLAGS
     if kind == "simulate":
         argv += ["--law", draw(st.sampled_from(["I", "II", "exact"])), "--duration", "0.3",
@@ -58,7 +58,7 @@ def command_lines(draw):
         given_flags.append(flag)
         tail += [flag] if value is None else [flag, value]
     # a missing value at the end, or followed by --json, is what a user gets wrong
-    return argv + tail + ["--json"], given_flags
+    return [*argv, *tail, "--json"], given_flags
 
 
 def _finite(obj) -> bool:

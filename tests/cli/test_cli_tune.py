@@ -99,7 +99,7 @@ def test_a_binding_mu_bound_is_met_by_the_search(capsys, two_mass):
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--gains", "1,1,0", "--tune-alpha"], "--tune-alpha: search options, not for --gains"),
-    (["--g1-max", "0"], "--g1-max = 0.0: must be a finite number > 0"),
+    (["--g1-max", "0"], "--g1-max = 0: must be a finite number > 0"),
     (["--min-margin", "1.5"], "--min-margin = 1.5: must be in [0, 1)"),
 ])
 def test_search_flags_are_checked(capsys, two_mass, argv, message):

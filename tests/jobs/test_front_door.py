@@ -147,5 +147,5 @@ def test_bad_front_door_input_names_the_option(tm):
         slewopt.simulate(tm, law="I", gains="1,2")
     with pytest.raises(TypeError, match="must be a Problem or the path"):
         slewopt.simulate(42)
-    with pytest.raises(ValueError, match=r"--modes = -1: must be >= 0"):
+    with pytest.raises(ValueError, match=r"--modes = -1: must be an integer >= 0"):
         slewopt.min_time(tm, modes=-1)
