@@ -146,3 +146,11 @@ def test_surfaces_umax_range_both_forms_agree(two_mass):
     assert a.data["u_max"] == b.data["u_max"] == c.data["u_max"]
     assert min(a.data["u_max"]) == pytest.approx(0.5 * torque)
     assert max(a.data["u_max"]) == pytest.approx(1.0 * torque)
+
+
+@pytest.mark.parametrize("command", ["frontier", "modes", "mintime", "surfaces"])
+def test_commands_name_modes_for_a_lumped_model(capsys, command):
+    assert main([command, str(TWO_MASS), "--modes", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--modes = 2: must be an integer in [" in err[0]
+    assert "mesh" not in err[0] and "n_flexible" not in err[0]

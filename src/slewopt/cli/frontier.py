@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load, table
+from slewopt.jobs.checks import fit_modes
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.ocp.frontier import plot_frontier, shaped_family, solve_frontier
 from slewopt.problem.units import to_display
@@ -17,8 +18,9 @@ def register(sub) -> None:
     p = sub.add_parser("frontier", help="certified minimum time against the torque-rate limit, "
                        "with the torque-shaped and versine families on the same axes")
     add_problem_argument(p)
-    p.add_argument("--modes", type=int, default=2, metavar="N",
-                   help="flexible modes of the model (default 2)")
+    p.add_argument("--modes", type=int, default=None, metavar="N",
+                   help="flexible modes of the model (default 2, or all a lumped model has "
+                   "when fewer)")
     p.add_argument("--elements", type=int, default=DEFAULT_ELEMENTS, metavar="NE",
                    help=f"finite elements per beam (default {DEFAULT_ELEMENTS})")
     p.add_argument("--rates", default=None, metavar="R1,R2,...",
@@ -33,9 +35,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Solve the frontier and print it (text or JSON)."""
-    if args.modes < 0:
-        raise ValueError(f"--modes = {args.modes}: must be >= 0")
     problem = load(args)
+    args.modes = fit_modes(problem, args.modes, 2, args.elements)
     m = problem.maneuver
     unit = problem.units.torque
     per = to_display(1.0, unit)  # SI torque -> problem unit
