@@ -1,12 +1,14 @@
 """Property-based fuzz of command lines (issue 15): cheap commands on the shipped problems with
 flag values mutated to negative, zero, huge, infinite, NaN, garbage or missing. Every case
 ends in exit 0 with valid JSON of finite numbers, or exit 2 with exactly one stderr line naming
-a flag it was given; never a traceback or a warning."""
+a flag it was given; never a traceback or a warning, and a value no flag accepts is never
+run."""
 
 import contextlib
 import io
 import json
 import math
+import warnings
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
@@ -19,6 +21,10 @@ PROBLEMS = [str(REPO / "problems" / "tamu1991.toml"), str(REPO / "problems" / "t
 
 BAD = ["-1", "0", "-0", "1e308", "1e400", "99999999999999999999", "inf", "-inf", "nan", "abc",
        "", "1,2", "0x10", "1.5", None]  # None: the value is missing
+
+
+#: values no flag here accepts: a case with one of them must be refused, never run
+ALWAYS_BAD = {"-1", "inf", "-inf", "nan", "abc", "", None}
 
 
 def _values(good):
@@ -45,7 +51,7 @@ def command_lines(draw):
     argv = [kind, draw(st.sampled_from(PROBLEMS))]
     given_flags = []
     if kind == "check":
-        return [*argv, "--json"], given_flags
+        return [*argv, "--json"], given_flags, False
     flags = MODES_FLAGS if kind == "modes" else SIM_FLAGS
     if kind == "simulate":
         argv += ["--law", draw(st.sampled_from(["I", "II", "exact"])), "--duration", "0.3",
@@ -53,12 +59,14 @@ def command_lines(draw):
     chosen = draw(st.lists(st.sampled_from(sorted(flags)), min_size=1, max_size=3,
                            unique=True))
     tail = []
+    bad = False
     for flag in chosen:
         value = draw(flags[flag])
+        bad = bad or value in ALWAYS_BAD
         given_flags.append(flag)
         tail += [flag] if value is None else [flag, value]
     # a missing value at the end, or followed by --json, is what a user gets wrong
-    return [*argv, *tail, "--json"], given_flags
+    return [*argv, *tail, "--json"], given_flags, bad
 
 
 def _finite(obj) -> bool:
@@ -79,15 +87,18 @@ def _reject_constant(name):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(command_lines())
 def test_command_lines_end_cleanly(case):
-    argv, given_flags = case
+    argv, given_flags, bad = case
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+            warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow warning is a wrong run, not a result
         try:
             code = main(argv)
         except SystemExit as exc:  # argparse
             code = exc.code
     out, err = out.getvalue(), err.getvalue()
     assert code in (0, 2), (argv, code, err)
+    assert not (bad and code == 0), ("an invalid value was accepted", argv)
     if code == 0:
         data = json.loads(out, parse_constant=_reject_constant)
         assert isinstance(data, dict) and _finite(data), argv

@@ -42,6 +42,8 @@ def two_mass():
     ({"duration": 0.0}, "--duration = 0: must be a finite number > 0 [s]"),
     ({"duration": 1e6}, "--duration = 1e+06 s"),
     ({"umax": -5.0}, "--umax = -5: must be a finite number > 0 [ozf*in]"),
+    ({"umax": 1e308}, "--umax = 1e+308 ozf*in: must be at most 1000 x the problem's torque "
+     "limit (400000 ozf*in)"),
     ({"modes": -1}, "--modes = -1: must be an integer >= 0"),
     ({"elements": 0}, "--elements = 0: must be an integer in [1, 400]"),
     ({"seed": -3}, "--seed = -3: must be an integer >= 0"),

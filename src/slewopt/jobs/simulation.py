@@ -35,6 +35,10 @@ __all__ = ["PLANTS", "Simulation", "parse_impulses", "simulate"]
 
 PLANTS = ("linear", "nonlinear")
 
+MAX_UMAX_FACTOR = 1000.0
+"""Largest ``umax`` as a multiple of the problem's torque limit (beyond it the slew is an
+impulse the loop cannot resolve)."""
+
 
 class Simulation(JobResult):
     """A closed-loop slew: its metrics (``to_dict()``, display units) and histories (SI).
@@ -146,8 +150,8 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         Torque-shaping parameter of the reference, in [0, 0.25] (law II and exact only;
         default: the problem's).
     umax : float, optional
-        Torque limit of the actuator and the reference, in the problem's torque unit
-        (default: the problem's).
+        Torque limit of the actuator and the reference, in the problem's torque unit, at most
+        1000 times the problem's (default: the problem's).
     ideal : bool
         The exact continuous law on the undamped model: no sampling, sensors, friction, noise
         or disturbance (torque saturation stays).
@@ -215,6 +219,11 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         g = (gd[0] * k_torque, gd[1] * k_torque, gd[2])
     gset = Gains(*g, allow_unstable=True)
     u_max = None if umax is None else check_positive(umax, "--umax", u.torque) * k_torque
+    if u_max is not None and u_max > MAX_UMAX_FACTOR * prob.maneuver.torque_limit:
+        raise ValueError(f"--umax = {umax:g} {u.torque}: must be at most {MAX_UMAX_FACTOR:g} x "
+                         f"the problem's torque limit "
+                         f"({MAX_UMAX_FACTOR * to_display(prob.maneuver.torque_limit, u.torque):g}"
+                         f" {u.torque})")
     impulses = parse_impulses(impulse, u.torque)
     if plant == "nonlinear" and (impulses or no_friction or open_loop):
         raise ValueError("--open-loop, --no-friction and --impulse: with --plant linear only")
