@@ -47,6 +47,10 @@ def two_mass():
     ({"modes": -1}, "--modes = -1: must be an integer >= 0"),
     ({"elements": 0}, "--elements = 0: must be an integer in [1, 400]"),
     ({"seed": -3}, "--seed = -3: must be an integer >= 0"),
+    ({"gains": "1e308,1e308,0"}, "--gains = 1e+308,1e+308,0: must be three finite numbers"),
+    ({"gains": "inf,1,0"}, "--gains = inf,1,0: must be three finite numbers"),
+    ({"impulse": ["inf,1"]}, "--impulse = inf,1: T must be a finite time >= 0 [s]"),
+    ({"impulse": ["1,1e308"]}, "--impulse = 1,1e+308: T must be"),
 ])
 def test_simulate_refuses_bad_numbers_naming_the_flag(tamu, kwargs, words):
     kw = {"law": "II", **kwargs}

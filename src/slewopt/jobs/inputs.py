@@ -14,12 +14,15 @@ from slewopt.problem.load import load_problem
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 
-__all__ = ["PAPER_GAINS", "as_problem", "gains_display", "gains_si", "refuse_rate_limit",
-           "torque_scale", "with_damping"]
+__all__ = ["MAX_GAIN", "PAPER_GAINS", "as_problem", "gains_display", "gains_si",
+           "refuse_rate_limit", "torque_scale", "with_damping"]
 
 PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0),
                "exact": (3000.0, 800.0, 0.0)}
 """The paper's gains, in the problem's torque unit per rad, per rad/s, and dimensionless."""
+
+MAX_GAIN = 1e12
+"""Largest gain magnitude (in the problem's units) a job flies: beyond it the loop overflows."""
 
 
 def as_problem(problem: Problem | str | os.PathLike) -> Problem:
@@ -58,6 +61,10 @@ def gains_display(gains: str | Sequence[float] | None, law: str,
             raise ValueError(f"{flag} = {gains!r}: must be three numbers G1,G2,G3") from None
         if len(vals) != 3:
             raise ValueError(f"{flag} = {gains!r}: must be three numbers G1,G2,G3")
+        if not all(math.isfinite(v) and abs(v) <= MAX_GAIN for v in vals):
+            shown = ",".join(f"{v:g}" for v in vals)
+            raise ValueError(f"{flag} = {shown}: must be three finite numbers of magnitude "
+                             f"at most {MAX_GAIN:g}")
     return vals
 
 

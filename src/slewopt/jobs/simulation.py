@@ -7,6 +7,7 @@ loop of ``[experiment]`` (its sample rate, sensors, friction, disturbances and t
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 
@@ -34,6 +35,9 @@ from slewopt.results import JobResult, text_table
 __all__ = ["PLANTS", "Simulation", "parse_impulses", "simulate"]
 
 PLANTS = ("linear", "nonlinear")
+
+MAX_IMPULSE = 1e12
+"""Largest ``--impulse`` J, in the problem's torque unit times s."""
 
 MAX_UMAX_FACTOR = 1000.0
 """Largest ``umax`` as a multiple of the problem's torque limit (beyond it the slew is an
@@ -123,6 +127,11 @@ def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
             t, j = (float(v) for v in (text.split(",") if isinstance(text, str) else text))
         except (TypeError, ValueError):
             raise ValueError(f"--impulse = {text!r}: must be two numbers T,J") from None
+        if not (math.isfinite(t) and t >= 0 and math.isfinite(j * k)
+                and abs(j) <= MAX_IMPULSE):
+            raise ValueError(f"--impulse = {t:g},{j:g}: T must be a finite time >= 0 [s], J a "
+                             f"finite impulse of magnitude at most {MAX_IMPULSE:g} "
+                             f"[{torque_unit}*s]")
         out.append((t, j * k))
     return out
 
