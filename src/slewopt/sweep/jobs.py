@@ -36,6 +36,7 @@ from slewopt.loop.simulate import simulate_loop
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.model.frequencies import compare_frequencies
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.references.catalog import standard_profiles
@@ -272,14 +273,15 @@ def job_simulate(problem: Problem, opts: dict) -> JobResult:
         modal = truncate(build_model(problem, opts["elements"]), opts["modes"])
         result = run_problem(problem, modal, law, gains, **common)
     met = result.metrics.member(0)
-    ang, t = unit_suffix(u.angle), unit_suffix(u.torque)
+    r = readout(problem)  # the conversions of `slewopt simulate`, to the last bit
+    ang, t = unit_suffix(r.position), unit_suffix(u.torque)
     cols = {
-        f"overshoot_{ang}": to_display(met["overshoot"], u.angle),
+        f"overshoot_{ang}": float(r.pos(met["overshoot"])),
         "settling_time_s": met["settling_time"],
-        f"residual_angle_{ang}": to_display(met["residual_angle"], u.angle),
+        f"residual_angle_{ang}": float(r.pos(met["residual_angle"])),
         f"peak_torque_{t}": to_display(met["peak_torque"], u.torque),
         "saturation_time_s": met["saturation_time"],
-        f"residual_energy_{t}": to_display(met["residual_energy"], u.torque),
+        f"residual_energy_{unit_suffix(r.energy)}": float(r.en(met["residual_energy"])),
         f"peak_root_moment_{t}": to_display(met["peak_root_moment"], u.torque),
     }
     if not opts["ideal"] and opts["plant"] == "linear":
