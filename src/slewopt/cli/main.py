@@ -94,10 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"slewopt {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # an output that could not be written after all
+    except OSError as exc:  # a file that could not be read or written after all
         where = f": {exc.filename}" if exc.filename else ""
-        print(f"slewopt {args.command}: error: cannot write{where}: {exc.strerror or exc}",
-              file=sys.stderr)
+        print(f"slewopt {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # solver failures (OCPSolveError, SimulationError, ...)
         print(f"slewopt {args.command}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
