@@ -109,3 +109,12 @@ def test_surfaces_energy_in_joules(two_mass_cm):
                                rtol=1e-9, atol=1e-15)
     assert b["energy_alpha0"] == pytest.approx(1e5 * a["energy_alpha0"], rel=1e-9)
     np.testing.assert_allclose(b["u_max"], 1e3 * np.asarray(a["u_max"]), rtol=1e-12)
+
+
+def test_rate_limited_and_robust_slews_of_a_translation_problem_are_forces():
+    """The input of a translation problem is a force: units and figure say N, not N m."""
+    for res in (slewopt.min_time(TWO_MASS, modes=1, rate_limit=2.0),
+                slewopt.min_time(TWO_MASS, modes=1, robust=True)):
+        assert res.units["u_max"] == "N", res.units
+        fig = res.plot()
+        assert fig.axes[0].get_ylabel() == "force u [N]"

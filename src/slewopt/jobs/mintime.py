@@ -19,6 +19,7 @@ from slewopt.jobs.inputs import as_problem
 from slewopt.jobs.mintime_variants import (
     RateLimitedMinTime,
     RobustMinTime,
+    SlewTime,
     robust_factors,
     solve_rate_limited_job,
     solve_robust_job,
@@ -39,7 +40,7 @@ MAX_MESH = 20000
 """Most collocation intervals ``mesh`` may ask (the NLP grows with it)."""
 
 
-class MinTime(JobResult):
+class MinTime(SlewTime, JobResult):
     """A minimum-time slew and the evidence for it (``slewopt.min_time``).
 
     ``live`` is the :class:`~slewopt.ocp.result.MinTimeResult`; ``to_dict()`` is its
@@ -54,16 +55,6 @@ class MinTime(JobResult):
     def result(self) -> MinTimeResult | None:
         """The solver's result (``None`` for a loaded result)."""
         return self.live
-
-    @property
-    def tf(self) -> float:
-        """Maneuver time [s]."""
-        return float(self.data["tf"])
-
-    @property
-    def certified(self) -> bool:
-        """Pontryagin's conditions verified."""
-        return bool(self.data["certified"])
 
     def summary(self) -> str:
         """The text ``slewopt mintime`` prints."""

@@ -20,12 +20,13 @@ from slewopt._io import atomic_write
 from slewopt.model.modal import ModalModel
 from slewopt.ocp.ratelimit import solve_rate_limited
 from slewopt.ocp.robust import solve_robust
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult
 
-__all__ = ["RateLimitedMinTime", "RobustMinTime", "robust_factors", "solve_rate_limited_job",
-           "solve_robust_job"]
+__all__ = ["RateLimitedMinTime", "RobustMinTime", "SlewTime", "TorqueSteps", "robust_factors",
+           "solve_rate_limited_job", "solve_robust_job"]
 
 
 def _f(x) -> float:
@@ -35,6 +36,11 @@ def _f(x) -> float:
 
 def _model_kind(problem: Problem) -> str:
     return "lumped" if type(problem.structure).__name__ == "LumpedStructure" else "fe"
+
+
+def _effort_si(problem: Problem) -> str:
+    """The SI unit of the input: a torque, or a force for a translation problem."""
+    return "N*m" if readout(problem).rotation else "N"
 
 
 def _figure(title: str, t: np.ndarray, u: np.ndarray, switch_times: Sequence[float],
@@ -52,16 +58,11 @@ def _figure(title: str, t: np.ndarray, u: np.ndarray, switch_times: Sequence[flo
     return fig
 
 
-class RateLimitedMinTime(JobResult):
-    """A rate-limited minimum-time slew, exact switch times, certified or not.
+class SlewTime:
+    """What every minimum-time result answers: its time and whether it is proven optimal
+    (a mixin for the :class:`~slewopt.results.JobResult` kinds of the minimum-time jobs)."""
 
-    ``live`` is the :class:`~slewopt.ocp.ratelimit.RateLimitedResult`; ``to_dict()`` is its
-    summary (SI) with the problem's name, the model kind and the rate limit in the problem's
-    torque unit per second (``rate_limit_display``); ``arrays`` hold ``switch_times`` [s] and
-    the piecewise-linear torque at its knots, ``t`` [s] and ``u`` [N m].
-    """
-
-    kind = "min_time_rate_limited"
+    data: dict
 
     @property
     def tf(self) -> float:
@@ -72,6 +73,40 @@ class RateLimitedMinTime(JobResult):
     def certified(self) -> bool:
         """Optimality proven (Pontryagin, convex duality or the rigid-body bound)."""
         return bool(self.data["certified"])
+
+
+class TorqueSteps(SlewTime):
+    """The input history of a variant's result (``arrays`` ``t`` [s], ``u`` [N m or N]) as a
+    table and a figure with its switches; ``title`` names the variant."""
+
+    title = "Minimum-time torque"
+    arrays: dict
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The torque history: time [s] and torque [N m]."""
+        return {"t": self.arrays["t"], "u": self.arrays["u"]}
+
+    def figure(self, file=None):
+        """The torque with its switches."""
+        d = self.data
+        return _figure(f"{self.title}: tf = {d['tf']:.9f} s "
+                       f"({'certified' if d['certified'] else 'NOT certified'})",
+                       self.arrays["t"], self.arrays["u"], d["switch_times"],
+                       f"{'force' if d['units']['u_max'] == 'N' else 'torque'} u "
+                       f"[{d['units']['u_max']}]", file)
+
+
+class RateLimitedMinTime(TorqueSteps, JobResult):
+    """A rate-limited minimum-time slew, exact switch times, certified or not.
+
+    ``live`` is the :class:`~slewopt.ocp.ratelimit.RateLimitedResult`; ``to_dict()`` is its
+    summary (SI) with the problem's name, the model kind and the rate limit in the problem's
+    torque unit per second (``rate_limit_display``); ``arrays`` hold ``switch_times`` [s] and
+    the piecewise-linear torque at its knots, ``t`` [s] and ``u`` [N m].
+    """
+
+    kind = "min_time_rate_limited"
+    title = "Rate-limited minimum-time torque"
 
     def summary(self) -> str:
         """The text ``slewopt mintime --rate-limit R`` prints."""
@@ -96,20 +131,9 @@ class RateLimitedMinTime(JobResult):
         lines.append(f"  solved in {d['solve_seconds']:.2f} s")
         return "\n".join(lines)
 
-    def table(self) -> dict[str, np.ndarray]:
-        """The torque at the arcs' knots: time [s] and torque [N m] (linear in between)."""
-        return {"t": self.arrays["t"], "u": self.arrays["u"]}
-
-    def figure(self, file=None):
-        """The torque with its switches."""
-        d = self.data
-        return _figure(f"Rate-limited minimum-time torque: tf = {d['tf']:.9f} s "
-                       f"({'certified' if d['certified'] else 'NOT certified'})",
-                       self.arrays["t"], self.arrays["u"], d["switch_times"],
-                       "torque u [N m]", file)
 
 
-class RobustMinTime(JobResult):
+class RobustMinTime(TorqueSteps, JobResult):
     """A robust minimum-time slew (bang-bang, exact switch times), certified or not.
 
     ``live`` is the :class:`~slewopt.ocp.robust.RobustResult`; ``to_dict()`` is its summary
@@ -119,16 +143,7 @@ class RobustMinTime(JobResult):
     """
 
     kind = "min_time_robust"
-
-    @property
-    def tf(self) -> float:
-        """Maneuver time [s]."""
-        return float(self.data["tf"])
-
-    @property
-    def certified(self) -> bool:
-        """Pontryagin's conditions verified on the stacked system."""
-        return bool(self.data["certified"])
+    title = "Robust minimum-time torque"
 
     def summary(self) -> str:
         """The text ``slewopt mintime --robust`` / ``--robust-models`` prints."""
@@ -168,17 +183,6 @@ class RobustMinTime(JobResult):
         lines.append(f"  solved in {d['solve_seconds']:.2f} s")
         return "\n".join(lines)
 
-    def table(self) -> dict[str, np.ndarray]:
-        """The torque steps: time [s] and torque [N m]."""
-        return {"t": self.arrays["t"], "u": self.arrays["u"]}
-
-    def figure(self, file=None):
-        """The bang-bang torque with its switches."""
-        d = self.data
-        return _figure(f"Robust minimum-time torque: tf = {d['tf']:.9f} s "
-                       f"({'certified' if d['certified'] else 'NOT certified'})",
-                       self.arrays["t"], self.arrays["u"], d["switch_times"],
-                       "torque u [N m]", file)
 
 
 def robust_factors(spec: str | Sequence[float] | None, problem: Problem) -> tuple[float, ...]:
@@ -214,14 +218,15 @@ def solve_rate_limited_job(problem: Problem, modal: ModalModel, rate: float,
     """Solve the rate-limited slew (``rate`` in N m/s) and assemble its result."""
     m = problem.maneuver
     unit = problem.units.torque
+    e = _effort_si(problem)
     res = solve_rate_limited(modal, m.start, m.angle, m.torque_limit, rate, progress=progress)
     d = res.summary()
     d.update(problem=problem.name, model=_model_kind(problem),
              rate_limit_display=res.rate * to_display(1.0, unit), rate_unit=f"{unit}/s",
              units={"tf": "s", "tf_rigid": "s", "lower_bound": "s", "tf_grid": "s",
-                    "switch_times": "s", "u_max": "N*m", "max_torque": "N*m",
-                    "rate_limit": "N*m/s", "rate_limit_display": f"{unit}/s",
-                    "arcs.rate": "N*m/s", "arcs.duration": "s"})
+                    "switch_times": "s", "u_max": e, "max_torque": e,
+                    "rate_limit": f"{e}/s", "rate_limit_display": f"{unit}/s",
+                    "arcs.rate": f"{e}/s", "arcs.duration": "s"})
     edges = np.concatenate([[0.0], np.cumsum([a.duration for a in res.arcs])])
     arrays = {"switch_times": np.asarray(res.switch_times, float), "t": edges,
               "u": res.torque(edges)}
@@ -238,7 +243,7 @@ def solve_robust_job(problem: Problem, modal: ModalModel, *, derivative: bool,
     d = res.summary()
     d.update(problem=problem.name, model=_model_kind(problem), alpha=m.alpha,
              units={"tf": "s", "tf_nominal": "s", "tf_rigid": "s", "tf_torque_shaped": "s",
-                    "switch_times": "s", "u_max": "N*m", "band_level": "J"})
+                    "switch_times": "s", "u_max": _effort_si(problem), "band_level": "J"})
     sw = np.asarray(res.switch_times, float)
     edges = np.concatenate([[0.0], sw, [res.tf]])
     levels = res.first_sign * res.u_max * (-1.0) ** np.arange(len(edges) - 1)

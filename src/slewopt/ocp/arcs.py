@@ -37,6 +37,21 @@ def single_threaded_blas():
 # --------------------------------------------------------------------------------------------
 
 
+def _state_scaling(A: Array, B: Array, x0: Array, xf: Array, tf_scale: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``A``, ``b``, ``x0``, ``xf`` as float arrays and the state scaling of both problems:
+    positions by the slew's size ``d``, velocities by ``d / tf_scale``."""
+    A = np.asarray(A, float)
+    b = np.asarray(B, float).reshape(-1)
+    x0 = np.asarray(x0, float)
+    xf = np.asarray(xf, float)
+    n = A.shape[0]
+    k = n // 2
+    d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
+    scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d)])
+    return A, b, x0, xf, scale
+
+
 @dataclass(frozen=True, eq=False)
 class RateLimitedSystem:
     """``z = (x, u)`` scaled: ``z_s = S z``; ``z_s' = A z_s + b v_s``, ``|v_s| <= rate``,
@@ -69,15 +84,9 @@ class RateLimitedSystem:
     def build(cls, A: Array, B: Array, x0: Array, xf: Array, u_max: float, rate: float,
               tf_scale: float) -> RateLimitedSystem:
         """Augment ``x' = A x + B u`` (states ``(positions, velocities)``) with the torque."""
-        A = np.asarray(A, float)
-        b = np.asarray(B, float).reshape(-1)
+        A, b, x0, xf, state_scale = _state_scaling(A, B, x0, xf, tf_scale)
         n = A.shape[0]
-        x0 = np.asarray(x0, float)
-        xf = np.asarray(xf, float)
-        k = n // 2
-        d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
-        scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d),
-                                [1.0 / u_max]])
+        scale = np.concatenate([state_scale, [1.0 / u_max]])
         Aa = np.zeros((n + 1, n + 1))
         Aa[:n, :n] = A
         Aa[:n, n] = b
@@ -94,14 +103,7 @@ class RateLimitedSystem:
         """The bang-bang problem ``x' = A x + B u``, ``|u| <= u_max`` in the same scaled form
         (no torque state; the arcs' values are ``+-1`` and ``rate`` is 1), so that
         :func:`optimize_arcs` finds its fastest switch times for a given switch count."""
-        A = np.asarray(A, float)
-        b = np.asarray(B, float).reshape(-1)
-        n = A.shape[0]
-        x0 = np.asarray(x0, float)
-        xf = np.asarray(xf, float)
-        k = n // 2
-        d = float(np.linalg.norm((xf - x0)[:k])) or float(np.linalg.norm(xf - x0)) or 1.0
-        scale = np.concatenate([np.full(k, 1.0 / d), np.full(n - k, tf_scale / d)])
+        A, b, x0, xf, scale = _state_scaling(A, B, x0, xf, tf_scale)
         As = scale[:, None] * A / scale[None, :]
         return cls(As, scale * b * u_max, scale * x0, scale * xf, 1.0, scale, float(u_max))
 
