@@ -6,6 +6,7 @@ import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load, table
 from slewopt.jobs.checks import fit_modes
+from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.ocp.frontier import plot_frontier, shaped_family, solve_frontier
 from slewopt.problem.units import to_display
@@ -53,6 +54,9 @@ def run(args) -> int:
                              f"[{unit}/s]")
         rates = [x / per for x in given]
     modal = truncate(build_model(problem, args.elements), args.modes)
+    trouble = time_scales(modal, m.angle, m.torque_limit).problem()
+    if trouble:
+        raise ValueError(trouble)
     inertia = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
     if rates is None:
         fam = shaped_family(m.angle, m.torque_limit, inertia, DEFAULT_ALPHAS)

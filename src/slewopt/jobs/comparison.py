@@ -16,6 +16,7 @@ import numpy as np
 
 from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
+from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
 from slewopt.problem.readout import readout
@@ -152,10 +153,17 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     if mintime_modes >= 0:
         k = min(mintime_modes, modes)
         m = prob.maneuver
-        say(f"minimum-time slew of rigid + {k} modes")
-        opt = solve_min_time(modal_model(prob, k, model, elements), m.start, m.angle,
-                             m.torque_limit)
-        if opt.certified:
+        small = modal_model(prob, k, model, elements)
+        trouble = time_scales(small, m.angle, m.torque_limit).problem("--mintime-modes")
+        if trouble:
+            opt = None
+            notes.append(f"minimum-time ({k} modes) left out: {trouble}")
+        else:
+            say(f"minimum-time slew of rigid + {k} modes")
+            opt = solve_min_time(small, m.start, m.angle, m.torque_limit)
+        if opt is None:
+            pass
+        elif opt.certified:
             profiles.append(dataclasses.replace(opt.profile(), name=f"minimum-time ({k} modes)"))
         else:
             notes.append(f"minimum-time ({k} modes) not certified, left out: "

@@ -24,7 +24,9 @@ from slewopt.jobs.mintime_variants import (
     solve_rate_limited_job,
     solve_robust_job,
 )
+from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
+from slewopt.ocp.problem import Dynamics, MinTimeOCP
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.readout import Readout, readout
@@ -33,8 +35,12 @@ from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
 
-__all__ = ["MinTime", "min_time"]
+__all__ = ["MinTime", "min_time", "tf_digits"]
 
+
+FEASIBLE_TERMINAL_ERROR = 1e-6
+"""Relative terminal error below which an uncertified bang-bang candidate counts as a slew that
+reaches the target, so that its ``tf`` bounds the minimum time from above."""
 
 MAX_MESH = 20000
 """Most collocation intervals ``mesh`` may ask (the NLP grows with it)."""
@@ -62,9 +68,15 @@ class MinTime(SlewTime, JobResult):
         cert = d["certificate"] or {}
         status = (f"certified optimal ({cert.get('argument')})" if d["certified"]
                   else "NOT certified")
+        err = d.get("tf_error_estimate")
+        if d["certified"]:
+            tf_line = f"  tf            {d['tf']:.12f} s"
+        else:
+            tf_line = (f"  tf            {tf_digits(d['tf'], err)} s  (NOT certified; "
+                       f"{d.get('tf_error_basis') or 'accuracy unknown'})")
         lines = [f"{d['problem']}: minimum-time slew, rigid + {d['modes']} flexible modes "
                  f"({d['model']} model): {status}",
-                 f"  tf            {d['tf']:.12f} s",
+                 tf_line,
                  f"  rigid tf      {d['tf_rigid']:.12f} s  (bang-bang on the plant's rigid "
                  f"inertia, +{100 * (d['tf'] / d['tf_rigid'] - 1):.4f} %)",
                  f"  torque-shaped {d['tf_torque_shaped']:.12f} s  (alpha = {d['alpha']:g}, "
@@ -97,6 +109,46 @@ class MinTime(SlewTime, JobResult):
         r = Readout(self.data.get("coordinate", "rotation") == "rotation",
                     u.get("plot_position", "deg"), units.torque, units.torque)
         return self.live.plot(file, units=units, readout=r)
+
+
+def tf_digits(tf: float, error: float | None) -> str:
+    """``tf`` with the decimals its estimated ``error`` supports (one digit past the error's
+    first significant digit; 6 significant digits when the error is unknown)."""
+    if error is None or not math.isfinite(error):
+        return f"{tf:.6g}"
+    if error <= 0:
+        return f"{tf:.12f}"
+    return f"{tf:.{max(0, min(12, 1 - math.floor(math.log10(error))))}f}"
+
+
+def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float | None, str]:
+    """The estimated error of an uncertified ``res.tf`` and what it rests on.
+
+    A bang-bang candidate that reaches the target is a slew, so its ``tf`` bounds the minimum
+    from above, and the rigid time bounds it from below: the error is at most their difference.
+    A collocation answer gets the difference from the same collocation on half the mesh (the
+    mesh-refinement difference, which exceeds the error of a convergent scheme of order >= 1).
+    """
+    term = res.terminal_error
+    if res.switch_times and math.isfinite(term) and term <= FEASIBLE_TERMINAL_ERROR:
+        err = res.tf - res.tf_rigid
+        return err, (f"a slew that reaches the target (terminal error {term:.1e}), so the "
+                     f"minimum time lies in [{res.tf_rigid:.9f}, {res.tf:.9f}] s: error <= "
+                     f"{err:.2e} s")
+    col = res.collocation
+    if col is None or col.n_intervals < 4:
+        return None, "accuracy unknown: no feasible slew and no collocation to compare"
+    half = col.n_intervals // 2
+    ocp = MinTimeOCP(Dynamics.from_model(modal), modal.rest_state(m.start),
+                     modal.rest_state(m.start + m.angle), m.torque_limit,
+                     tf_min=1e-3 * res.tf_rigid)
+    try:
+        coarse = TRANSCRIPTIONS[transcription]().transcribe(ocp, half).tf
+    except RuntimeError as exc:
+        return None, f"accuracy unknown: the collocation on {half} intervals failed ({exc})"
+    err = abs(col.tf - coarse)
+    return err, (f"collocation tf, estimated error {err:.2e} s: the difference from "
+                 f"{half} intervals")
 
 
 def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
@@ -175,6 +227,9 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
                          "is not supported; drop one of them")
     factors = robust_factors(robust_models, prob) if is_robust else ()
     modal = modal_model(prob, modes, model, elements)
+    trouble = time_scales(modal, m.angle, m.torque_limit).problem()
+    if trouble:
+        raise ValueError(trouble)
     if rate is not None:
         return solve_rate_limited_job(prob, modal, rate, progress=progress)
     if is_robust:
@@ -186,9 +241,11 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
                                     m.alpha).tf
     d = res.summary()
+    err, basis = (None, None) if res.certified else _tf_error(res, modal, m, transcription)
     d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
-             rate_limit=None,
+             rate_limit=None, tf_error_estimate=err, tf_error_basis=basis,
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",
+                    "tf_error_estimate": "s",
                     "u_max": "N*m", "rate_limit": f"{u.torque}/s",
                     # the figure's units: the problem's
                     "plot_effort": u.torque, "plot_length": u.length,

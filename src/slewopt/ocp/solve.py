@@ -25,6 +25,7 @@ are reported uncertified (their accuracy is the transcription's).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -272,7 +273,19 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
     n_int = mesh or _default_mesh(modal, tf_rigid)
     say(f"collocation: {type(transcription).__name__}, {n_int} intervals, "
         f"{modal.n_modes - 1} flexible modes")
-    col = transcription.transcribe(ocp, n_int)
+    try:
+        col = transcription.transcribe(ocp, n_int)
+    except OCPSolveError as exc:
+        if rate_limit is not None or path_bounds or math.isfinite(tf_max):
+            raise
+        # Free tf and |u| <= u_max only: a stable plant (modes undamped or damped) reaches
+        # every rest state given time, so a failed collocation is the solver's failure.
+        text = str(exc).replace("; the problem appears infeasible", "")
+        before = f"; before it: {'; '.join(tried)}" if tried else ""
+        raise OCPSolveError(f"{text} (the slew exists: with tf free a stable plant "
+                            f"reaches every rest state given time, so this is a solver failure, "
+                            f"not infeasibility){before}", status=exc.status, group=exc.group,
+                            violations=exc.violations) from None
     t_col = time.perf_counter() - t_start
     say(f"collocation: tf = {col.tf:.9f} s ({col.stats.status}, "
         f"{col.stats.iterations} iterations, {t_col:.2f} s)")

@@ -1,0 +1,88 @@
+"""Time scales far apart (near-zero or huge stiffness): the minimum-time jobs say so at once, with
+the cause and what to try; a failed collocation is never called infeasibility; an uncertified
+minimum time is printed with the digits its error estimate supports."""
+
+import json
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+import slewopt
+from slewopt.cli.main import main
+from slewopt.ocp.problem import OCPSolveError
+
+ROOT = Path(__file__).resolve().parents[2]
+TWO_MASS = ROOT / "problems" / "two_mass.toml"
+TF_RIGID = 2 * math.sqrt(2.0)  # two unit masses, 1 m under 1 N: 2 sqrt(m d / F)
+
+
+def _spring(tmp_path, k: str) -> Path:
+    """The two-mass benchmark with spring stiffness ``k`` N/m."""
+    text = TWO_MASS.read_text().replace("[[1.0, -1.0], [-1.0, 1.0]]",
+                                        f"[[{k}, -{k}], [-{k}, {k}]]")
+    assert f"[[{k}," in text
+    path = tmp_path / f"k{k}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_near_zero_stiffness_is_controllable_not_infeasible(tmp_path):
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError) as err:
+        slewopt.min_time(_spring(tmp_path, "1e-12"))
+    assert time.perf_counter() - t0 < 5  # before any solve (the solvers took 29 s)
+    msg = str(err.value)
+    assert "infeasible" not in msg and "controllable" in msg and msg.startswith("--modes 1:")
+    # the slow mode: omega = sqrt(2 k / m); omega t_rigid = 4e-6, i.e. 2.5e5 apart
+    assert "2.5e+05 apart" in msg and "--modes 0" in msg
+    est = 6 ** 0.25 * math.sqrt(TF_RIGID / math.sqrt(2e-12))
+    assert f"{est:.3g} s" in msg
+
+
+def test_small_frequency_estimate_is_below_a_certified_minimum_time(tmp_path):
+    """The message's 6^(1/4) sqrt(t_rigid / omega) against the solver where it still works."""
+    res = slewopt.min_time(_spring(tmp_path, "1e-2"))
+    assert res.certified
+    assert 6 ** 0.25 * math.sqrt(TF_RIGID / math.sqrt(2e-2)) < res.tf
+
+
+def test_huge_stiffness_is_refused_promptly_naming_what_to_try(tmp_path, capsys):
+    t0 = time.perf_counter()
+    assert main(["mintime", str(_spring(tmp_path, "1e12")), "--json"]) == 2
+    assert time.perf_counter() - t0 < 5  # it ground 76 s, then NOT certified
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    # omega = sqrt(2e12) rad/s, 225 kHz; omega t_rigid = 4e6
+    assert "--modes 1: the time scales are 4e+06 apart" in err
+    assert "2.251e+05 Hz" in err and "--modes 0" in err
+
+
+def test_failed_collocation_is_a_solver_failure_not_infeasibility(tmp_path):
+    with pytest.raises(OCPSolveError) as err:
+        slewopt.min_time(_spring(tmp_path, "1e-6"), method="collocation", mesh=4)
+    msg = str(err.value)
+    assert "appears infeasible" not in msg and "solver failure" in msg
+
+
+def test_uncertified_tf_shows_only_the_digits_its_bracket_supports(tmp_path):
+    res = slewopt.min_time(_spring(tmp_path, "1e8"))
+    assert not res.certified
+    d = json.loads(json.dumps(res.to_dict(), default=float))
+    err = d["tf_error_estimate"]
+    # a slew reaching the target bounds the minimum from above, the rigid time from below
+    assert err == pytest.approx(d["tf"] - TF_RIGID, rel=1e-9) and 0 < err < 0.01
+    line = next(s for s in res.summary().splitlines() if s.lstrip().startswith("tf "))
+    shown = line.split()[1]
+    assert "NOT certified" in line and shown == f"{d['tf']:.4f}"  # error 5e-3: 4 decimals
+    assert f"{TF_RIGID:.9f}" in line
+
+
+def test_tf_digits():
+    from slewopt.jobs.mintime import tf_digits
+
+    assert tf_digits(2.833654611, 5.2e-3) == "2.8337"
+    assert tf_digits(3.894022, 1.1e-2) == "3.894"
+    assert tf_digits(3.894022, None) == "3.89402"
+    assert tf_digits(3.894022249916, 0.0) == "3.894022249916"
