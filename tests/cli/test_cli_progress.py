@@ -1,6 +1,7 @@
 """Long commands tell the user where they are on stderr; stdout under --json is exactly one
 JSON document."""
 
+import io
 import json
 from pathlib import Path
 
@@ -11,6 +12,9 @@ from slewopt.cli.main import main
 from slewopt.design.sweeps import mu_surface
 from slewopt.model import build_model, truncate
 from slewopt.problem import load_problem
+from slewopt.progress import Reporter
+from slewopt.references.catalog import standard_profiles
+from slewopt.references.compare import compare_profiles
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -72,3 +76,43 @@ def test_mintime_says_it_is_plotting(capsys, tmp_path):
                                             "--plot", str(png)], "mintime")
     assert doc["certified"] is not None and png.stat().st_size > 0
     assert any("plotting" in s for s in stages)
+
+
+# --- bars: tqdm with rate and ETA on stderr, off where stderr is no terminal unless asked ---
+
+def _bars(err: str, tag: str, desc: str) -> list[str]:
+    """The bar updates ``[tag] desc: ...%|...|`` drawn on stderr (tqdm redraws with ``\\r``)."""
+    return [s for s in err.replace("\r", "\n").splitlines()
+            if s.startswith(f"[{tag}] {desc}:") and "%|" in s]
+
+
+def test_compare_draws_a_bar_over_the_profiles():
+    prob = load_problem(TWO_MASS)
+    modal = truncate(build_model(prob, 4), 1)
+    profiles = standard_profiles(prob, modal)[:2]
+    err = io.StringIO()
+    compare_profiles(modal, profiles, reference_tf=profiles[0].tf, factors=np.array([0.9, 1.1]),
+                     progress=Reporter("compare", bars=True, stream=err))
+    bars = _bars(err.getvalue(), "compare", "profiles")
+    assert bars and "2/2" in bars[-1] and "profile/s" in err.getvalue()
+
+
+def test_no_bars_where_stderr_is_not_a_terminal(capsys, monkeypatch):
+    monkeypatch.delenv("SLEWOPT_PROGRESS", raising=False)
+    assert main(["mintime", TAMU, "--modes", "2", "--elements", "4", "--json"]) == 0
+    out, err = capsys.readouterr()
+    json.loads(out)
+    assert "%|" not in err and "[mintime] costate continuation: 2 flexible modes" in err
+
+
+def test_fig7_and_the_modes_continuation_draw_bars(capsys, monkeypatch):
+    monkeypatch.setenv("SLEWOPT_PROGRESS", "1")
+    assert main(["surfaces", TAMU, "--grid", "3", "--modes", "1", "--elements", "4",
+                 "--mu-gains", "3000,800,0", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "mu_max_deg_s" in json.loads(out)
+    assert "3/3" in _bars(err, "surfaces", "Fig 7 rows")[-1]
+    assert main(["mintime", TAMU, "--modes", "2", "--elements", "4", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["certified"] is True
+    assert "2/2" in _bars(err, "mintime", "modes continuation")[-1]

@@ -7,6 +7,7 @@ import sys
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.comparison import compare
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
+from slewopt.progress import Reporter
 
 __all__ = ["register", "run"]
 
@@ -43,8 +44,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Print the comparison table (text or JSON), optionally save the figure."""
-    def progress(msg: str) -> None:  # stderr only: stdout stays one JSON document
-        print(f"[compare] {msg}", file=sys.stderr, flush=True)
+    progress = Reporter("compare")  # stderr only: stdout stays one JSON document
 
     res = compare(load(args), modes=args.modes, elements=args.elements, model=args.model,
                   alpha=args.alpha,

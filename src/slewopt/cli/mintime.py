@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-
 from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 from slewopt.ocp.solve import TRANSCRIPTIONS
+from slewopt.progress import Reporter
 
 __all__ = ["register", "run"]
 
@@ -49,8 +48,7 @@ def run(args) -> int:
     """Solve and print the result (text or JSON)."""
     problem = load(args)
 
-    def progress(msg: str) -> None:
-        print(f"[mintime] {msg}", file=sys.stderr, flush=True)
+    progress = Reporter("mintime")  # stderr only: stdout stays one JSON document
 
     res = min_time(problem, args.modes, elements=args.elements, model=args.model,
                    method=args.method, transcription=args.transcription, mesh=args.mesh,

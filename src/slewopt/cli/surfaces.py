@@ -3,11 +3,10 @@
 
 from __future__ import annotations
 
-import sys
-
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.surface_maps import FAMILIES, surfaces
 from slewopt.model import DEFAULT_ELEMENTS
+from slewopt.progress import Reporter
 
 __all__ = ["register", "run"]
 
@@ -50,8 +49,7 @@ def run(args) -> int:
     if args.plot_mu and not args.mu_gains:
         raise ValueError("--plot-mu: needs --mu-gains (Fig 7 depends on the gains)")
 
-    def progress(msg: str) -> None:  # stderr only: stdout stays one JSON document
-        print(f"[surfaces] {msg}", file=sys.stderr, flush=True)
+    progress = Reporter("surfaces")  # stderr only: stdout stays one JSON document
 
     umax_range = (0.25, 2.5) if args.umax_range is None else " ".join(args.umax_range)
     res = surfaces(load(args), modes=args.modes, elements=args.elements, grid=args.grid,

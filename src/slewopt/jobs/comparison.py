@@ -175,7 +175,7 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     say(f"responses and robustness of {len(profiles)} profiles over {robustness_points} "
         "frequency factors")
     cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, level=lvl,
-                           factors=np.linspace(0.5, 1.5, robustness_points))
+                           factors=np.linspace(0.5, 1.5, robustness_points), progress=progress)
     has_moment = "root_moment" in modal.output_names
     rows = []
     for pm in cmp.metrics:

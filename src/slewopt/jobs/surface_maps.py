@@ -23,6 +23,7 @@ from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
+from slewopt.progress import bar
 from slewopt.references.response import final_states
 from slewopt.references.surfaces import profile_surfaces
 from slewopt.references.torque_shaped import TorqueShapedProfile
@@ -201,11 +202,13 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         jb = prob.beam_inertia
         shape = lambda a, u: make(m.angle, u, inertia, a, m.start)  # noqa: E731
         rows, step = [], max(1, grid // 10)
-        for i in range(grid):  # row by row (the same numbers) to show progress
-            if i % step == 0:
-                say(f"Fig 7 (max mu of Eq 22): row {i + 1}/{grid} of alpha")
-            rows.append(mu_surface(modal, shape, alpha[i:i + 1], u_max, g, jb,
-                                   rate=mu_rate).mu_max)
+        with bar(progress, grid, "Fig 7 rows", unit="row") as steps:
+            for i in range(grid):  # row by row (the same numbers) to show progress
+                if i % step == 0:
+                    say(f"Fig 7 (max mu of Eq 22): row {i + 1}/{grid} of alpha")
+                rows.append(mu_surface(modal, shape, alpha[i:i + 1], u_max, g, jb,
+                                       rate=mu_rate).mu_max)
+                steps.update()
         mu = MuSurface(alpha, u_max, np.vstack(rows), g, modal.n_modes - 1)
         mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
                              alpha[[0, -1]], np.array([m.torque_limit]), g, jb,

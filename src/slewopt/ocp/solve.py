@@ -48,6 +48,7 @@ from slewopt.ocp.nlp import Transcription
 from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
+from slewopt.progress import bar
 
 __all__ = ["TRANSCRIPTIONS", "modal_continuation", "solve_min_time", "switching_structure"]
 
@@ -139,6 +140,7 @@ def modal_continuation(
     bang = BangBang(u_max, 1 if angle > 0 else -1, (tf / 2,), tf)
     lam, _, _ = costate_from_switches(A_all[np.ix_(idx, idx)], b_all[idx], xf_all[idx], bang)
     out = [(bang, lam, None)]
+    steps = bar(progress, k_all - 1, "modes continuation", unit="mode")
     for k in range(2, k_all + 1):
         idx = _modal_indices(k_all, k)
         A, b, x0, xf = A_all[np.ix_(idx, idx)], b_all[idx], x0_all[idx], xf_all[idx]
@@ -147,10 +149,13 @@ def modal_continuation(
         try:
             bang, lam, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf)
         except CostateShootingError as exc:
+            steps.close()
             raise CostateShootingError(f"{k - 1} flexible modes: {exc}") from None
+        steps.update()
         say(f"costate continuation: {k - 1} flexible modes, tf = {bang.tf:.12f} s, "
             f"{bang.n_switches} switches ({info.inner_iterations} Newton steps)")
         out.append((bang, lam, info))
+    steps.close()
     return out
 
 

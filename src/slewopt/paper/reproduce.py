@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from slewopt.paper.claims import Assumption, Claim, claims_json, claims_markdown
 from slewopt.paper.compute import PAPER_GAINS, PaperConfig
 from slewopt.problem.spec import HubBeamStructure, Problem
 from slewopt.problem.units import to_display
+from slewopt.progress import Reporter, bars_wanted
 from slewopt.references.torque_shaped import maneuver_time
 
 __all__ = ["PaperResult", "assumptions", "build_claims", "finite_or_none", "reproduce"]
@@ -225,11 +225,10 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
     cfg : PaperConfig, optional
         Resolution and the paper's missing values (default: the full run).
     progress : bool
-        A progress bar per figure on stderr.
+        Progress on stderr: a bar over the figures (with rate and ETA) where stderr is a
+        terminal or ``SLEWOPT_PROGRESS=bars`` asks for it, else one line per figure.
     """
     import time
-
-    from tqdm import tqdm
 
     if not isinstance(problem.structure, HubBeamStructure):
         raise ValueError(f"problem {problem.name!r}: the paper's figures need a hub-beams "
@@ -240,11 +239,14 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
     t_start = time.perf_counter()
     files: list[Path] = []
     steps = ["Fig 4", "Figs 5-7", "Figs 8-10", "claims"]
-    bar = tqdm(total=len(steps), desc="slewopt paper", unit="step", file=sys.stderr,
-               disable=not progress)
+    report = Reporter("paper", bars=bars_wanted() if progress else False)
+    bar = report.bar(len(steps), "figures", unit="step")
 
     def step(name: str) -> None:
-        bar.set_postfix_str(name)
+        if report.bars:
+            bar.set_postfix_str(name)
+        elif progress:
+            report(f"{name} ({steps.index(name) + 1}/{len(steps)})")
 
     step(steps[0])
     f4 = compute.fig4(problem)

@@ -8,12 +8,13 @@ and when the design inertia the profile was computed with differs from the plant
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from slewopt.model.modal import ModalModel, scale_frequencies
+from slewopt.progress import bar
 from slewopt.references.profile import Profile
 from slewopt.references.response import (
     final_states,
@@ -211,6 +212,7 @@ def compare_profiles(
     level: float | None = None,
     factors: np.ndarray | None = None,
     after: float | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Evaluate every profile on the plant ``modal``.
 
@@ -229,6 +231,8 @@ def compare_profiles(
         Frequency factors of the robustness study; default 201 values in [0.5, 1.5].
     after : float, optional
         Window after ``tf`` for the peaks [s]; default two periods of the first flexible mode.
+    progress : callable, optional
+        A job's progress (a :class:`~slewopt.progress.Reporter` draws a bar over the profiles).
     """
     names = [p.name for p in profiles]
     if len(set(names)) != len(names):
@@ -247,19 +251,27 @@ def compare_profiles(
             raise ValueError("level: the first profile leaves no residual energy, so its "
                              "1e-3 default is 0; give a level explicitly")
     metrics = []
-    for prof in profiles:
-        r = open_loop_response(modal, prof, after=after)
-        metrics.append(ProfileMetrics(
-            name=prof.name,
-            tf=prof.tf,
-            time_penalty=prof.tf / reference_tf - 1.0,
-            residual_energy=r.residual_energy,
-            peak_root_moment=r.peak("root_moment") if "root_moment" in modal.output_names
-            else float("nan"),
-            peak_tip_deflection=r.peak("tip_deflection")
-            if "tip_deflection" in modal.output_names else float("nan"),
-            peak_torque=float(np.max(np.abs(r.u))),
-            angle_error=r.slewed_error,
-            robustness=frequency_robustness(modal, prof, factors, level),
-        ))
+    with bar(progress, len(profiles), "profiles", unit="profile") as steps:
+        for prof in profiles:
+            metrics.append(_metrics(modal, prof, reference_tf, factors, level, after))
+            steps.update()
     return Comparison(tuple(metrics), tuple(profiles), modal, level, after)
+
+
+def _metrics(modal: ModalModel, prof: Profile, reference_tf: float, factors: np.ndarray,
+             level: float, after: float) -> ProfileMetrics:
+    """The metrics of one profile (:func:`compare_profiles`)."""
+    r = open_loop_response(modal, prof, after=after)
+    return ProfileMetrics(
+        name=prof.name,
+        tf=prof.tf,
+        time_penalty=prof.tf / reference_tf - 1.0,
+        residual_energy=r.residual_energy,
+        peak_root_moment=r.peak("root_moment") if "root_moment" in modal.output_names
+        else float("nan"),
+        peak_tip_deflection=r.peak("tip_deflection")
+        if "tip_deflection" in modal.output_names else float("nan"),
+        peak_torque=float(np.max(np.abs(r.u))),
+        angle_error=r.slewed_error,
+        robustness=frequency_robustness(modal, prof, factors, level),
+    )
