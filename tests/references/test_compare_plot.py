@@ -32,3 +32,29 @@ def test_translation_compare_figure_reads_force_and_position():
     assert "force u [N]" in labels and "position error at tf [m]" in labels
     assert "residual energy at tf [J]" in labels
     assert not any("torque" in s or "angle" in s for s in labels)
+
+
+def test_lumped_compare_figure_has_no_blank_beam_panels():
+    """A lumped model has no root moment or tip deflection: no (hidden, blank) panel for them,
+    four drawn panels in a 2 x 2 grid."""
+    two_mass = TAMU.parent / "two_mass.toml"
+    fig = slewopt.compare(two_mass, modes=1, mintime_modes=-1, robustness_points=5).plot()
+    assert all(a.get_visible() for a in fig.axes)
+    assert sorted(a.get_title() for a in fig.axes) == [
+        "Open-loop force", "Residual energy vs design inertia", "Robustness to design inertia",
+        "Robustness to frequency error"]
+    assert {a.get_subplotspec().get_gridspec().ncols for a in fig.axes} == {2}
+
+
+def test_translation_fig7_is_in_length_per_second():
+    """Fig 7's mu of a translation problem is a velocity (m/s), not the metres x 57.3 that
+    'deg/s' gave: the same numbers as the rotation formula, without the degree factor."""
+    two_mass = TAMU.parent / "two_mass.toml"
+    res = slewopt.surfaces(two_mass, grid=3, modes=1, mu_gains="5,5,0")
+    d = res.to_dict()
+    assert "mu_max_deg_s" not in d and d["units"]["mu_max"] == "m/s"
+    live = res.live[1].mu_max  # SI (m/s)
+    np.testing.assert_allclose(d["mu_max"], live, rtol=1e-12)
+    fig = res.plot_mu()
+    assert any("max mu [m/s]" in a.get_ylabel() for a in fig.axes)
+    assert "m/s" in res.summary().splitlines()[-1] and "deg" not in res.summary()

@@ -124,16 +124,19 @@ def _front_panel(ax, result, ok: np.ndarray, second: str, ylabel: str, title: st
 
 
 def plot_mu_surface(surface, path=None, *, torque_unit: str = "N*m",
-                    torque_scale: float = 1.0) -> Figure:
-    """Fig 7: ``max_t mu(t)`` of Eq 22 over (alpha, u_max), deg/s on a log colour scale."""
+                    torque_scale: float = 1.0, rate_unit: str = "deg/s",
+                    rate_scale: float | None = None) -> Figure:
+    """Fig 7: ``max_t mu(t)`` of Eq 22 over (alpha, u_max) on a log colour scale, in
+    ``rate_unit`` (``rate_scale`` per SI unit; default deg/s; a translation: its length per s)."""
     fig = Figure(figsize=(6.5, 4.8), layout="constrained")
     ax = fig.subplots()
     U, A = np.meshgrid(surface.u_max * torque_scale, surface.alpha)
-    mu = np.degrees(np.asarray(surface.mu_max, float))
+    scale = float(np.degrees(1.0)) if rate_scale is None else rate_scale
+    mu = np.asarray(surface.mu_max, float) * scale
     pos = mu[np.isfinite(mu) & (mu > 0)]
     norm = LogNorm(vmin=pos.min(), vmax=pos.max()) if pos.size and pos.max() > pos.min() else None
     c = ax.pcolormesh(U, A, mu, norm=norm, cmap="cividis", shading="auto")
-    fig.colorbar(c, ax=ax, label="max mu [deg/s] (log)")
+    fig.colorbar(c, ax=ax, label=f"max mu [{rate_unit}] (log)")
     g = surface.gains
     ax.set(xlabel=f"u_max [{torque_unit}]", ylabel="alpha = dt / t_f",
            title=f"Fig 7: tracking bound of Eq 22, g = {g[0] * torque_scale:.4g}, "

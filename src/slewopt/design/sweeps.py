@@ -384,11 +384,13 @@ class MuSurface:
     gains: np.ndarray
     n_flexible: int
 
-    def plot(self, path=None, *, torque_unit: str = "N*m", torque_scale: float = 1.0):
-        """Fig 7 (degrees per second, log colour scale): matplotlib figure."""
+    def plot(self, path=None, *, torque_unit: str = "N*m", torque_scale: float = 1.0,
+             rate_unit: str = "deg/s", rate_scale: float | None = None):
+        """Fig 7 (log colour scale, default degrees per second): matplotlib figure."""
         from slewopt.design.plots import plot_mu_surface
 
-        return plot_mu_surface(self, path, torque_unit=torque_unit, torque_scale=torque_scale)
+        return plot_mu_surface(self, path, torque_unit=torque_unit, torque_scale=torque_scale,
+                               rate_unit=rate_unit, rate_scale=rate_scale)
 
 
 def mu_surface(modal: ModalModel, make_profile: Callable[[float, float], Profile],

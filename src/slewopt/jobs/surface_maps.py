@@ -66,13 +66,15 @@ class SurfaceGrid(JobResult):
         q = np.percentile(ratios, [10, 50, 90])
         lines.append(f"  E(alpha = 0) / E(alpha = 0.1) along the u_max axis: median "
                      f"{q[1]:.3g}, 10-90 % range {q[0]:.3g} to {q[2]:.3g}")
-        if "mu_max_deg_s" in d:
-            md = np.asarray(d["mu_max_deg_s"], float)
+        key = _mu_key(d)
+        if key in d:
+            md = np.asarray(d[key], float)
+            rate = u.get(key, "deg/s")
             g = ",".join(f"{v:g}" for v in d["mu_gains"])
-            col = d["mu_max_at_torque_limit_deg_s"]
+            col = d[key.replace("mu_max", "mu_max_at_torque_limit")]
             lines.append(f"  Fig 7, gains {g}: max mu from {md.min():.3g} to {md.max():.3g} "
-                         f"deg/s; at u_max = {d['torque_limit']:.4g} {u['u_max']}: "
-                         f"{col['alpha_0']:.3g} deg/s at alpha = 0, {col['alpha_max']:.3g} at "
+                         f"{rate}; at u_max = {d['torque_limit']:.4g} {u['u_max']}: "
+                         f"{col['alpha_0']:.3g} {rate} at alpha = 0, {col['alpha_max']:.3g} at "
                          f"alpha = {d['alpha'][-1]:g}")
         return "\n".join(lines)
 
@@ -85,8 +87,9 @@ class SurfaceGrid(JobResult):
         cols = {"alpha": A.ravel(), "u_max": U.ravel(),
                 "tf": np.asarray(d["tf"], float).ravel(),
                 "residual_energy": np.asarray(d["residual_energy"], float).ravel()}
-        if "mu_max_deg_s" in d:
-            cols["mu_max_deg_s"] = np.asarray(d["mu_max_deg_s"], float).ravel()
+        key = _mu_key(d)
+        if key in d:
+            cols[key] = np.asarray(d[key], float).ravel()
         return cols
 
     def figure(self, file=None):
@@ -103,8 +106,16 @@ class SurfaceGrid(JobResult):
         _, mu = self.live
         if mu is None:
             raise ValueError("plot_mu: needs mu_gains (Fig 7 depends on the gains)")
-        unit = self.data["units"]["u_max"]
-        return mu.plot(file, torque_unit=unit, torque_scale=to_display(1.0, unit))
+        units = self.data["units"]
+        unit, rate = units["u_max"], units.get(_mu_key(self.data), "deg/s")
+        return mu.plot(file, torque_unit=unit, torque_scale=to_display(1.0, unit),
+                       rate_unit=rate, rate_scale=to_display(1.0, rate.removesuffix("/s")))
+
+
+def _mu_key(d: dict) -> str:
+    """The JSON key of Fig 7's max mu: ``mu_max_deg_s`` (rotation) or ``mu_max``
+    (translation, in the problem's length unit per s)."""
+    return "mu_max" if d.get("coordinate") == "translation" else "mu_max_deg_s"
 
 
 def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
@@ -213,9 +224,11 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         mu_line = mu_surface(modal, lambda a, u: make(m.angle, u, inertia, a, m.start),
                              alpha[[0, -1]], np.array([m.torque_limit]), g, jb,
                              rate=mu_rate).mu_max[:, 0]
-        d["mu_max_deg_s"] = np.degrees(mu.mu_max)
+        key = _mu_key(d)
+        d[key] = r.pos(mu.mu_max)  # deg/s, or the problem's length unit per s
+        d["units"][key] = d["units"][key.replace("mu_max", "mu_max_at_torque_limit")] = r.rate
         d["mu_gains"] = list(gains_display(mu_gains, "II", "--mu-gains"))
-        d["mu_max_at_torque_limit_deg_s"] = {"alpha_0": float(np.degrees(mu_line[0])),
-                                             "alpha_max": float(np.degrees(mu_line[1]))}
+        d[key.replace("mu_max", "mu_max_at_torque_limit")] = {
+            "alpha_0": float(r.pos(mu_line[0])), "alpha_max": float(r.pos(mu_line[1]))}
     say("done")
     return SurfaceGrid(d, {}, (surf, mu))

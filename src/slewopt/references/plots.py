@@ -28,14 +28,17 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
     profile: nine overlapping histories are unreadable), residual energy against frequency
     error and, given a :class:`~slewopt.references.catalog.InertiaSweep`, the angle error
     against the design inertia; one legend outside the data. Values in the given units
-    (``*_scale`` converts SI to them)."""
+    (``*_scale`` converts SI to them). A model without beam outputs (a lumped system) gets no
+    tip-deflection or root-moment panel."""
     modal = comparison.modal
-    fig = Figure(figsize=(17 if sweep is not None else 12, 8.5), layout="constrained")
-    axes = fig.subplots(2, 3 if sweep is not None else 2)
-    ax_u, ax_y = axes[0, 0], axes[0, 1]
-    ax_r, ax_m = axes[1, 0], axes[1, 1]
+    beams = "tip_deflection" in modal.output_names or "root_moment" in modal.output_names
+    ncols = 1 + beams + (sweep is not None)
+    fig = Figure(figsize=(1.5 + 5.2 * ncols, 8.5), layout="constrained")
+    axes = fig.subplots(2, ncols, squeeze=False)
+    ax_u, ax_r = axes[0, 0], axes[1, 0]
+    ax_y, ax_m = (axes[0, 1], axes[1, 1]) if beams else (None, None)
     if sweep is not None:
-        ax_i, ax_ie = axes[0, 2], axes[1, 2]
+        ax_i, ax_ie = axes[0, -1], axes[1, -1]
         for name, err in sweep.angle_error.items():
             ax_i.plot(sweep.ratios, err * angle_scale, label=name)
             ax_ie.semilogy(sweep.ratios, energy_scale * np.asarray(sweep.residual_energy[name]),
@@ -63,9 +66,9 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
         ax_m.invert_yaxis()
         ax_m.set(xlabel=f"peak |M0| over [0, tf + {comparison.after:.2f} s] [{torque_unit}]",
                  title="Root bending moment: peak per profile")
-    else:
+    elif ax_m is not None:
         ax_m.set_visible(False)
-    if "tip_deflection" not in modal.output_names:
+    if ax_y is not None and "tip_deflection" not in modal.output_names:
         ax_y.set_visible(False)
     for m in comparison.metrics:
         ax_r.semilogy(m.robustness.factors, energy_scale * np.asarray(
@@ -73,13 +76,15 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
     ax_r.axhline(energy_scale * comparison.level, color="k", ls=":", lw=1, label="band level")
     ax_u.set(xlabel="time [s]", ylabel=f"{effort} u [{torque_unit}]",
              title=f"Open-loop {effort}")
-    ax_y.set(xlabel="time [s]", ylabel=f"tip deflection [{length_unit}]",
-             title="Tip deflection (one beam)")
+    if ax_y is not None:
+        ax_y.set(xlabel="time [s]", ylabel=f"tip deflection [{length_unit}]",
+                 title="Tip deflection (one beam)")
     ax_r.set(xlabel="plant frequencies / nominal",
              ylabel=f"residual energy at tf [{energy_unit}]",
              title="Robustness to frequency error")
     for ax in (ax_u, ax_y, ax_r, ax_m):
-        ax.grid(True, alpha=0.3)
+        if ax is not None:
+            ax.grid(True, alpha=0.3)
     handles, labels = ax_r.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=min(5, len(labels)),
                fontsize=8)
