@@ -108,3 +108,79 @@ def test_command_lines_end_cleanly(case):
         assert len(lines) == 1, (argv, err)
         assert any(flag in lines[0] for flag in given_flags), (argv, err)
         assert "np.float64" not in lines[0] and "Traceback" not in err
+
+
+# --- compare and mintime (cheap settings; their stage lines go to stderr) ---------------------
+
+TWO_MASS = PROBLEMS[1]
+MINTIME_FLAGS = {
+    "--modes": _values(st.integers(0, 2)),
+    "--elements": _values(st.integers(1, 4)),
+    "--method": st.sampled_from(["auto", "costate", "collocation", "newton", "", None]),
+    "--transcription": st.sampled_from(["trapezoidal", "hermite-simpson", "radau", "euler",
+                                        None]),
+    "--mesh": _values(st.sampled_from([2, 10, 30])),
+    "--model": st.sampled_from(["fe", "exact", "ritz", None]),
+}
+COMPARE_FLAGS = {
+    "--modes": _values(st.integers(1, 2)),
+    "--alpha": _values(st.sampled_from([0.0, 0.1, 0.25, 0.3])),
+    "--level": _values(st.sampled_from([1e-3, 0.1])),
+    "--mintime-modes": _values(st.integers(-1, 1)),
+    "--robustness-points": _values(st.integers(2, 4)),
+}
+#: a value some flag accepts although ALWAYS_BAD holds it
+ACCEPTED = {("--mintime-modes", "-1")}
+
+
+@st.composite
+def solver_command_lines(draw):
+    kind = draw(st.sampled_from(["mintime", "mintime", "mintime", "compare"]))
+    if kind == "mintime":
+        problem = draw(st.sampled_from(PROBLEMS))
+        argv = ["mintime", problem, "--modes", "1", "--elements", "3"]
+        flags = dict(MINTIME_FLAGS)
+        # a rate limit in the problem's torque (ozf*in) or force (N) unit per s
+        rate = ["4000", "20000"] if problem == PROBLEMS[0] else ["2", "10"]
+        flags["--rate-limit"] = st.one_of(st.sampled_from(rate), st.sampled_from(BAD))
+    else:
+        argv = ["compare", TWO_MASS, "--modes", "1", "--mintime-modes", "-1",
+                "--robustness-points", "3"]
+        flags = COMPARE_FLAGS
+    chosen = draw(st.lists(st.sampled_from(sorted(flags)), min_size=1, max_size=3, unique=True))
+    if kind == "compare" and len(chosen) == 1:  # a valid compare costs seconds: mostly mutate
+        chosen.append(draw(st.sampled_from(sorted(set(flags) - set(chosen)))))
+    tail, bad = [], False
+    for flag in chosen:
+        value = draw(flags[flag])
+        bad = bad or (value in ALWAYS_BAD and (flag, value) not in ACCEPTED)
+        tail += [flag] if value is None else [flag, value]
+    return [*argv, *tail, "--json"], chosen, bad, kind
+
+
+@settings(max_examples=50, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(solver_command_lines())
+def test_compare_and_mintime_command_lines_end_cleanly(case):
+    argv, given_flags, bad, kind = case
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+            warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse
+            code = exc.code
+    out = out.getvalue()
+    lines = [s for s in err.getvalue().strip().splitlines() if not s.startswith(f"[{kind}] ")]
+    assert code in (0, 2), (argv, code, lines)
+    assert not (bad and code == 0), ("an invalid value was accepted", argv)
+    if code == 0:
+        data = json.loads(out, parse_constant=_reject_constant)  # stdout: JSON only
+        assert isinstance(data, dict) and _finite(data) and lines == [], (argv, lines)
+        if kind == "mintime":
+            assert data["tf"] >= data["tf_rigid"] * (1 - 1e-9)  # never below the lower bound
+    else:
+        assert out == "" and len(lines) == 1, (argv, lines)
+        assert any(flag in lines[0] for flag in given_flags), (argv, lines)
+        assert "np.float64" not in lines[0] and "Traceback" not in lines[0]

@@ -86,3 +86,23 @@ def test_tf_digits():
     assert tf_digits(3.894022, 1.1e-2) == "3.894"
     assert tf_digits(3.894022, None) == "3.89402"
     assert tf_digits(3.894022249916, 0.0) == "3.894022249916"
+
+
+@pytest.mark.parametrize("rate", [1e20, 1e-300])
+def test_rate_limit_far_from_the_torque_scale_is_refused(rate):
+    """u_max / t_rigid = 1 N / 2 sqrt(2) s = 0.354 N/s: allowed 1e-3 to 1e3 times that (1e20
+    overflowed the arc propagation, 1e-300 reached linprog as inf)."""
+    with pytest.raises(ValueError) as err:
+        slewopt.min_time(TWO_MASS, rate_limit=rate)
+    msg = str(err.value)
+    assert msg.startswith(f"--rate-limit = {rate:g} N/s: must be in [0.000354, 354] N/s")
+
+
+def test_check_refuses_the_files_rate_limit_that_mintime_refuses(tmp_path, capsys):
+    text = TWO_MASS.read_text().replace('alpha = 0.2', 'alpha = 0.2\nforce_rate_limit = "1e9 N/s"')
+    path = tmp_path / "rl.toml"
+    path.write_text(text)
+    for cmd in ("check", "mintime"):
+        assert main([cmd, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert "maneuver.force_rate_limit = 1e+09 N/s: must be in [0.000354, 354] N/s" in err

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from slewopt.cli.common import add_problem_argument, dumps, load
+from slewopt.jobs.mintime import check_rate_limit
 from slewopt.problem.spec import HubBeamStructure, Problem
 from slewopt.problem.units import to_display
 
@@ -55,6 +56,9 @@ def derived_quantities(problem: Problem) -> dict:
 def run(args) -> int:
     """Print the derived quantities (text or JSON)."""
     problem = load(args)
+    rate = problem.maneuver.torque_rate_limit
+    if rate is not None:  # what mintime would refuse
+        check_rate_limit(problem, rate, None)
     d = derived_quantities(problem)
     if args.json:
         print(dumps(d))

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from slewopt.jobs.checks import check_elements, check_int, fit_modes
+from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
 from slewopt.jobs.inputs import as_problem
 from slewopt.jobs.mintime_variants import (
     RateLimitedMinTime,
@@ -35,7 +35,7 @@ from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
 
-__all__ = ["MinTime", "min_time", "tf_digits"]
+__all__ = ["RATE_RANGE", "MinTime", "check_rate_limit", "min_time", "tf_digits"]
 
 
 FEASIBLE_TERMINAL_ERROR = 1e-6
@@ -109,6 +109,31 @@ class MinTime(SlewTime, JobResult):
         r = Readout(self.data.get("coordinate", "rotation") == "rotation",
                     u.get("plot_position", "deg"), units.torque, units.torque)
         return self.live.plot(file, units=units, readout=r)
+
+
+RATE_RANGE = (1e-3, 1e3)
+"""Torque-rate limits the rate-limited solver is given, as multiples of ``u_max / t_rigid``
+(the torque limit over the rigid bang-bang time): below, the slew lasts over ten rigid times;
+above, the ramps last under 1e-3 of the slew, nearly no limit, and resolving them ground for
+minutes (1e4 on the paper's structure); 1e20 overflowed. Leave the limit out for the plain
+minimum time."""
+
+
+def check_rate_limit(problem: Problem, rate: float, given: float | None) -> None:
+    """Refuse a torque-rate limit [SI] outside :data:`RATE_RANGE` (``given``: the flag's
+    value as typed, else the file's ``maneuver.torque_rate_limit``)."""
+    m = problem.maneuver
+    tr = 2.0 * math.sqrt(problem.structure.total_inertia * abs(m.angle) / m.torque_limit)
+    unit = f"{problem.units.torque}/s"
+    per = to_display(1.0, problem.units.torque)
+    lo, hi = (f * m.torque_limit / tr * per for f in RATE_RANGE)
+    if not lo <= rate * per <= hi:
+        field = "torque" if readout(problem).rotation else "force"
+        name = "--rate-limit" if given is not None else f"maneuver.{field}_rate_limit"
+        shown = f"{given:g}" if given is not None else f"{rate * per:g}"
+        raise ValueError(f"{name} = {shown} {unit}: must be in [{lo:.3g}, {hi:.3g}] {unit} "
+                         f"({RATE_RANGE[0]:g} to {RATE_RANGE[1]:g} times u_max / rigid time; "
+                         "a larger limit is no limit: leave it out for the plain minimum time)")
 
 
 def tf_digits(tf: float, error: float | None) -> str:
@@ -213,11 +238,14 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
     if rate_limit is None:
         rate = m.torque_rate_limit
     else:
-        rate = rate_limit * k
-        if not (math.isfinite(rate) and rate > 0):
-            raise ValueError(f"--rate-limit = {rate_limit}: must be a finite number > 0")
+        rate = check_positive(rate_limit, "--rate-limit", f"{u.torque}/s") * k
+        if not math.isfinite(rate):
+            raise ValueError(f"--rate-limit = {rate_limit:g}: must be a finite number > 0 "
+                             f"[{u.torque}/s]")
     if model not in MODEL_KINDS:
         raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+    if rate is not None:
+        check_rate_limit(prob, rate, rate_limit)
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"--method = {method!r}: must be one of auto, costate, collocation")
     is_robust = bool(robust) or robust_models is not None
