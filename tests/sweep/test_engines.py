@@ -70,13 +70,14 @@ def test_serial_processes_and_dask_agree_bit_for_bit(write_spec):
 
 def test_draws_do_not_depend_on_chunking_and_rerun_alone(write_spec):
     by_chunk = {}
-    for chunk in (1, 3, 4):
+    for chunk in (1, 2, 4):
         spec = load_sweep(write_spec(MC.format(chunk=chunk), f"mc{chunk}.toml", job="validate"))
         recs = [run_task(t) for t in spec.tasks()]
         assert all(r["status"] == "ok" for r in recs)
         f = frame(recs).drop(columns=["key"]).sort_values("draw").reset_index(drop=True)
         by_chunk[chunk] = f
-    pd.testing.assert_frame_equal(by_chunk[3], by_chunk[4], check_exact=True)
+    # tasks of several draws fly one plant per member: a draw's bits do not depend on its batch
+    pd.testing.assert_frame_equal(by_chunk[2], by_chunk[4], check_exact=True)
     # one draw per task flies a single plant (the shared-plant products): equal to rounding
     pd.testing.assert_frame_equal(by_chunk[1], by_chunk[4], check_exact=False, rtol=1e-9,
                                   atol=1e-12)

@@ -193,10 +193,70 @@ def _locate(rc: list[float], stuck: bool, mode: float, w: float, c1: float, wd: 
 
 
 def _taylor(bs: BatchSteps, ph: np.ndarray, q: np.ndarray, Z: np.ndarray,
-            t: np.ndarray) -> np.ndarray:
-    """States ``t * width`` into a scan piece from ``Z = (x, v)`` (rows), by the series."""
-    S = np.einsum("aij,aj->ai", bs.T[ph, q], Z).reshape(Z.shape[0], bs.n_terms, -1)
+            t: np.ndarray, *, stop: bool = False) -> np.ndarray:
+    """States ``t * width`` into a scan piece from ``Z = (x, v)`` (rows), by the series
+    (``stop``: a sliding member's state with its hub rate set to zero, :attr:`BatchSteps.Ts`)."""
+    T = bs.T_stop if stop else bs.T
+    S = np.einsum("aij,aj->ai", T[ph, q], Z).reshape(Z.shape[0], bs.n_terms, -1)
     return np.einsum("ak,akn->an", t[:, None] ** bs.powers, S)
+
+
+# members locating a phase change at once above which the Newton iterations run vectorized
+_VECTOR_LOCATE = 12
+
+
+def locate_many(rc: np.ndarray, stuck: np.ndarray, mode: np.ndarray, w: np.ndarray,
+                c1: np.ndarray, wd: float, width: np.ndarray, g_lo: np.ndarray,
+                g_hi: np.ndarray, first: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_locate` for many members at once (rows of ``rc``, highest power first, and the
+    other arguments per member): the same safeguarded Newton iterations, the polynomial and its
+    derivative summed from the powers of ``t`` instead of by Horner's rule (the same times to
+    round-off)."""
+    n_c = rc.shape[1]
+    expo = np.arange(n_c - 1, -1, -1, dtype=float)  # the power of each coefficient
+    drc = rc[:, :-1] * expo[:-1]  # the derivative's coefficients (powers expo - 1)
+
+    def guard(idx: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = tau / wd
+        tp = t[:, None] ** expo
+        p = np.einsum("ak,ak->a", rc[idx], tp)
+        dp = np.einsum("ak,ak->a", drc[idx], tp[:, 1:])
+        s, md = stuck[idx], mode[idx]
+        lam = -w[idx] - p
+        return (np.where(s, c1[idx] - np.abs(lam), md * p),
+                np.where(s, np.copysign(1.0, lam) * dp / wd, md * dp / wd))
+
+    every = np.arange(rc.shape[0])
+    lo, hi = np.zeros(every.size), np.array(width, float)
+    g_lo = np.array(g_lo, float)
+    edge = np.flatnonzero(g_lo <= 0)
+    if edge.size:  # on the boundary but leaving it: step off it, then search
+        off = edge[guard(edge, np.zeros(edge.size))[1] > 0]
+        if off.size:
+            lo[off] = 1e-9 * width[off]
+            g_lo[off] = guard(off, lo[off])[0]
+    now = g_lo <= 0  # on the boundary and not leaving it: the event is right here
+    tau = np.where(now, lo, 0.0)
+    wrong = now & ~stuck & (lo == 0.0) & first
+    it = np.flatnonzero(~now)
+    if it.size:
+        tau[it] = lo[it] + (width[it] - lo[it]) * g_lo[it] / (g_lo[it] - g_hi[it])
+        for _ in range(40):
+            gv, dg = guard(it, tau[it])
+            up = gv > 0
+            lo[it] = np.where(up, tau[it], lo[it])
+            hi[it] = np.where(up, hi[it], tau[it])
+            conv = ((np.abs(gv) <= 1e-15 * (np.abs(g_lo[it]) + 1e-300))
+                    | (hi[it] - lo[it] <= 1e-15 * h))
+            mid = 0.5 * (lo[it] + hi[it])
+            newton = np.where(dg != 0, tau[it] - gv / np.where(dg != 0, dg, 1.0), mid)
+            inside = (lo[it] < newton) & (newton < hi[it])
+            it_next = it[~conv]
+            tau[it_next] = np.where(inside, newton, mid)[~conv]
+            it = it_next
+            if not it.size:
+                break
+    return tau, wrong
 
 
 def resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarray,
@@ -208,7 +268,9 @@ def resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarr
     The algorithm of :func:`resolve_events`, vectorized over the members (one phase change
     of every member per round): each phase is scanned in ``n_scan`` exact pieces for a sign
     change of its guard, which is then located by safeguarded Newton iterations (per member,
-    :func:`_locate`) on the exact solution written as its Taylor series over the piece.
+    :func:`_locate`, or all at once, :func:`locate_many`) on the exact solution written as its
+    Taylor series over the piece. As in :func:`resolve_one`, the guard at the scan points comes
+    from :attr:`BatchSteps.GE` and only the states needed are formed.
 
     Parameters
     ----------
@@ -228,6 +290,7 @@ def resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarr
     n_scan = bs.n_scan
     wd = bs.width
     tiny = 1e-15 * h
+    E5 = bs.E.reshape(*bs.E.shape[:2], n_scan, n, n + 1)  # piece j's transition: E5[:, :, j - 1]
     x = np.array(x0, float)
     mode = np.array(mode0, float)
     pos = np.zeros(A)
@@ -245,61 +308,82 @@ def resolve_batch(bs: BatchSteps, q: np.ndarray, x0: np.ndarray, mode0: np.ndarr
         nq = np.minimum(n_scan, (r / wd).astype(int))
         f = r - nq * wd
         f[f <= tiny] = 0.0
+        xa = x[act]
         Z = np.empty((Aa, n + 1))
-        Z[:, :n] = x[act]
+        Z[:, :n] = xa
         Z[:, n] = v
-        pts = np.empty((Aa, n_scan + 2, n))  # start, end of every whole piece, end of the last
-        pts[:, 0] = x[act]
-        pts[:, 1:n_scan + 1] = np.einsum("aij,aj->ai", bs.E[ph, qa], Z).reshape(Aa, n_scan, n)
+        # the guard at the start, at the end of every whole piece and of the shorter last one
+        raw = np.empty((Aa, n_scan + 2))
+        raw[:, 0] = np.einsum("ai,ai->a", xa, bs.guard[ph, qa])
+        raw[:, 1:n_scan + 1] = np.einsum("asj,aj->as", bs.GE[ph, qa], Z)
         has_f = f > 0
-        if has_f.any():
-            fi = np.flatnonzero(has_f)
-            Zf = np.empty((fi.size, n + 1))
-            Zf[:, :n] = pts[fi, nq[fi]]
-            Zf[:, n] = v[fi]
-            pts[fi, n_scan + 1] = _taylor(bs, ph[fi], qa[fi], Zf, f[fi] / wd)
-        raw = np.einsum("asi,ai->as", pts, bs.guard[ph, qa])
+        fi = np.flatnonzero(has_f)
+        Zf = np.array(Z[fi])  # (state, input) at the start of the shorter last piece
+        if fi.size:
+            wq = np.flatnonzero(nq[fi] > 0)
+            if wq.size:
+                g_ = fi[wq]
+                Zf[wq, :n] = np.einsum("aij,aj->ai", E5[ph[g_], qa[g_], nq[g_] - 1], Z[g_])
+            cf = np.einsum("akj,aj->ak", bs.R[ph[fi], qa[fi]], Zf)
+            raw[fi, n_scan + 1] = np.einsum("ak,ak->a", (f[fi] / wd)[:, None] ** bs.powers, cf)
         g = np.where(st[:, None], ca[:, None] - np.abs(-wa[:, None] - raw), ma[:, None] * raw)
         valid = (((cols >= 1) & (cols[None, :] <= nq[:, None]))
                  | ((cols == n_scan + 1) & has_f[:, None]))
         bad = valid & (g < 0)
         has_ev = bad.any(axis=1)
         done = np.flatnonzero(~has_ev)
-        if done.size:
-            last = np.where(has_f[done], n_scan + 1, nq[done])
-            x[act[done]] = pts[done, last]
+        if done.size:  # to the end of the substep: the last piece's end
+            df = has_f[done]
+            if df.any():
+                d_f = done[df]
+                rows = np.searchsorted(fi, d_f)
+                x[act[d_f]] = _taylor(bs, ph[d_f], qa[d_f], Zf[rows], f[d_f] / wd)
+            d_w = done[~df]
+            if d_w.size:
+                x[act[d_w]] = np.einsum("aij,aj->ai", E5[ph[d_w], qa[d_w], nq[d_w] - 1], Z[d_w])
         ev = np.flatnonzero(has_ev)
         if not ev.size:
             break
         kc = bad[ev].argmax(axis=1)  # first scan point past the sign change
         part = kc == n_scan + 1
         prev = np.where(part, nq[ev], kc - 1)
-        base = pts[ev, prev]
         g_lo = g[ev, prev]
         g_hi = g[ev, kc]
         width = np.where(part, f[ev], wd)
         first = np.where(part, nq[ev] == 0, kc == 1)
         phe, qe, ste = ph[ev], qa[ev], st[ev]
-        Zb = np.empty((ev.size, n + 1))
-        Zb[:, :n] = base
-        Zb[:, n] = v[ev]
+        # (state, input) at the start of the piece with the event
+        Zb = np.array(Z[ev])
+        ep = np.flatnonzero(part)
+        if ep.size:
+            Zb[ep] = Zf[np.searchsorted(fi, ev[ep])]
+        ew = np.flatnonzero(~part & (prev > 0))
+        if ew.size:
+            e_ = ev[ew]
+            Zb[ew, :n] = np.einsum("aij,aj->ai", E5[ph[e_], qa[e_], prev[ew] - 1], Z[e_])
         coef = np.einsum("akj,aj->ak", bs.R[phe, qe], Zb)[:, ::-1]
-        located = [_locate(rc, s_, m_, w_, c_, wd, wi, lo_, hi_, fi_, h)
-                   for rc, s_, m_, w_, c_, wi, lo_, hi_, fi_ in zip(
-                       coef.tolist(), ste.tolist(), ma[ev].tolist(), wa[ev].tolist(),
-                       ca[ev].tolist(), width.tolist(), g_lo.tolist(), g_hi.tolist(),
-                       first.tolist(), strict=True)]
-        tau = np.array([lc[0] for lc in located])
-        wrong = np.array([lc[1] for lc in located])
-        xe = np.array(base)
+        if ev.size > _VECTOR_LOCATE:
+            tau, wrong = locate_many(coef, ste, ma[ev], wa[ev], ca[ev], wd, width, g_lo, g_hi,
+                                     first, h)
+        else:
+            located = [_locate(rc, s_, m_, w_, c_, wd, wi, lo_, hi_, fi_, h)
+                       for rc, s_, m_, w_, c_, wi, lo_, hi_, fi_ in zip(
+                           coef.tolist(), ste.tolist(), ma[ev].tolist(), wa[ev].tolist(),
+                           ca[ev].tolist(), width.tolist(), g_lo.tolist(), g_hi.tolist(),
+                           first.tolist(), strict=True)]
+            tau = np.array([lc[0] for lc in located])
+            wrong = np.array([lc[1] for lc in located], dtype=bool)
+        # the state there; a slide that stops has its hub rate set to zero (beam rates kept)
+        xe = np.array(Zb[:, :n])
         moved = np.flatnonzero(tau > 0)
         if moved.size:
-            xe[moved] = _taylor(bs, phe[moved], qe[moved], Zb[moved], tau[moved] / wd)
+            xe[moved] = _taylor(bs, phe[moved], qe[moved], Zb[moved], tau[moved] / wd, stop=True)
+        sl0 = np.flatnonzero(~ste & (tau <= 0))
+        if sl0.size:
+            ai = a[act[ev[sl0]]]
+            s = np.einsum("ai,ai->a", xe[sl0, k_modes:], ai) / a2[act[ev[sl0]]]
+            xe[sl0, k_modes:] -= s[:, None] * ai
         sl = ~ste
-        if sl.any():  # a slide that stops: hub rate exactly zero, beam rates kept
-            ai = a[act[ev][sl]]
-            s = np.einsum("ai,ai->a", xe[sl, k_modes:], ai) / a2[act[ev][sl]]
-            xe[sl, k_modes:] -= s[:, None] * ai
         lam = -wa[ev] - np.einsum("ai,ai->a", xe, hold[act[ev]])
         new_mode = np.where(sl & (np.abs(lam) <= ca[ev]), 0.0, -np.copysign(1.0, lam))
         new_mode[wrong] = 0.0

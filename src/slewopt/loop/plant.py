@@ -131,6 +131,12 @@ class BatchSteps:
         return self.R.shape[2]
 
     @cached_property
+    def T_stop(self) -> np.ndarray:
+        """``T`` with the sliding phase's series replaced by :attr:`Ts`, shape like ``T``: the
+        state where a phase change is located (a slide ends with its hub rate set to zero)."""
+        return _frozen(np.stack([self.Ts, self.T[1]]))
+
+    @cached_property
     def powers(self) -> np.ndarray:
         """``0, 1, ..., n_terms - 1`` (floats): exponents of the series in ``t``."""
         return np.arange(self.n_terms, dtype=float)

@@ -258,12 +258,6 @@ def simulate_loop(
     peak = np.zeros((P, len(names)))
     y_hist = np.empty((n_t, P, len(names))) if store_outputs else None
 
-    def vdb(vec: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """Row-wise ``vec . x`` of a block of states (batch, m, n): shape (batch, m)."""
-        if shared:  # one product over every row (a 3-D matmul would loop over the members)
-            return (X.reshape(-1, n) @ vec).reshape(X.shape[:2])
-        return np.einsum("pmi,pi->pm", X, vec)
-
     def col(v: np.ndarray) -> np.ndarray:
         """A per-member array (or a shared scalar) broadcast against (batch, m)."""
         return v[:, None] if v.ndim else v
@@ -277,24 +271,11 @@ def simulate_loop(
     # transitions over 1 .. m substeps of each phase: one product gives a period's states
     bs = pb.steps(m_sub, events=friction)
     q_of = pb.plant_index if not shared else np.zeros(P, dtype=np.intp)
-    if shared:
-        ST_slide, ST_stuck = bs.S[0, 0].T, bs.S[1, 0].T
-    else:
-        S_cur = bs.S[0, q_of]  # each member's stack in its current phase
-        cur_stuck = np.zeros(P, dtype=bool)
     c1_m = np.broadcast_to(c1, (P,))
     a_m = np.broadcast_to(pb.a, (P, pb.a.shape[-1]))
     a2_m = np.broadcast_to(pb.a_norm2, (P,))
     hold_m = np.broadcast_to(pb.hold, (P, n))
     ok_m = bs.taylor_ok[q_of]
-
-    def sync_phase() -> None:
-        """Per-member plants: point each member's stack at its current phase."""
-        chg = np.flatnonzero((mode == 0) != cur_stuck)
-        if chg.size:
-            st = mode[chg] == 0
-            S_cur[chg] = bs.S[st.astype(np.intp), q_of[chg]]
-            cur_stuck[chg] = st
 
     def resolve(p: np.ndarray, xs: np.ndarray, md: np.ndarray, wp: np.ndarray,
                 t0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -316,7 +297,52 @@ def simulate_loop(
         return xe, me, ne
 
     Xb = np.empty((P, m_sub, n))  # states after each substep of the period
-    Xb2 = Xb.reshape(P, m_sub * n)
+    # every measured row of the substep states in one product: hub rate, holding-torque row,
+    # hub angle, then every output (C x; the feedthrough D is added with the hub torque)
+    n_y = 3 + len(names)
+    if shared:
+        CT = np.ascontiguousarray(np.vstack([pb.c_rate, pb.hold, pb.c_theta, pb.C]).T)
+    else:
+        CT = np.ascontiguousarray(np.concatenate(
+            [pb.c_rate[:, None], pb.hold[:, None], pb.c_theta[:, None], pb.C],
+            axis=1).transpose(0, 2, 1))
+    Yb = np.empty((P, m_sub, n_y))  # those rows after each substep of the period
+    Yb2 = Yb.reshape(P, m_sub * n_y)
+    # A period's measured rows straight from its start (the rows times the powers of the
+    # substep transition, SY) and its end state (SL), per distinct plant and phase; the states
+    # of every substep are formed only for the members whose bearing changes phase.
+    n_q = bs.S.shape[1]
+    S5 = bs.S.reshape(2, n_q, m_sub, n, n + 1)
+    rows_q = (CT.T[None] if shared else CT[np.unique(q_of, return_index=True)[1]]
+              .transpose(0, 2, 1))
+    SY = np.einsum("qyi,pqmij->pqmyj", rows_q, S5).reshape(2, n_q, m_sub * n_y, n + 1)
+    SL = S5[:, :, -1]
+    if shared:
+        SYT = np.ascontiguousarray(SY[:, 0].transpose(0, 2, 1))  # (phase, n + 1, m n_y)
+        SLT = np.ascontiguousarray(SL[:, 0].transpose(0, 2, 1))
+    else:
+        SY_cur, SL_cur = SY[0, q_of], SL[0, q_of]  # each member's stacks in its phase
+        cur_stuck = np.zeros(P, dtype=bool)
+
+    def sync_phase() -> None:
+        """Per-member plants: point each member's stacks at its current phase."""
+        chg = np.flatnonzero((mode == 0) != cur_stuck)
+        if chg.size:
+            st = (mode[chg] == 0).astype(np.intp)
+            SY_cur[chg] = SY[st, q_of[chg]]
+            SL_cur[chg] = SL[st, q_of[chg]]
+            cur_stuck[chg] = st == 1
+
+    def measure(s: int, e: int, rows: np.ndarray | None = None) -> None:
+        """``Yb`` of substeps ``s .. e - 1`` from ``Xb`` (of every member, or of ``rows``)."""
+        if shared:
+            X = Xb[:, s:e] if rows is None else Xb[rows, s:e]
+            Yb[slice(None) if rows is None else rows, s:e] = (
+                X.reshape(-1, n) @ CT).reshape(X.shape[0], e - s, n_y)
+        elif rows is None:
+            np.matmul(Xb[:, s:e], CT, out=Yb[:, s:e])
+        else:
+            Yb[rows, s:e] = np.matmul(Xb[rows, s:e], CT[rows])
     Mb = np.ones((P, m_sub))  # phases after each substep (all "+1" without friction)
     Z = np.empty((P, n + 1))  # (state, held hub input) at the start of a segment
 
@@ -365,32 +391,43 @@ def simulate_loop(
         L = e - s
         Z[:, :n] = x
         Z[:, n] = w - mode * c1
-        whole = L == m_sub  # the whole period (no impulse inside): products straight into Xb
+        whole = L == m_sub  # the whole period (no impulse inside): products straight into Yb
         if shared:
             if whole:
-                np.matmul(Z, ST_slide, out=Xb2)
+                np.matmul(Z, SYT[0], out=Yb2)
+                x_end = Z @ SLT[0]
             else:
-                Xb[:, s:e] = (Z @ ST_slide[:, :L * n]).reshape(P, L, n)
+                Yb[:, s:e] = (Z @ SYT[0, :, :L * n_y]).reshape(P, L, n_y)
+                x_end = Z @ bs.S[0, 0, (L - 1) * n:L * n].T
             if friction:
                 stk = np.flatnonzero(mode == 0)
                 if stk.size:
-                    Xb[stk, s:e] = (Z[stk] @ ST_stuck[:, :L * n]).reshape(stk.size, L, n)
+                    Yb[stk, s:e] = (Z[stk] @ SYT[1, :, :L * n_y]).reshape(stk.size, L, n_y)
+                    x_end[stk] = Z[stk] @ (SLT[1] if whole else
+                                           bs.S[1, 0, (L - 1) * n:L * n].T)
         else:
             if friction:
                 sync_phase()
             if whole:
-                np.matmul(S_cur, Z[:, :, None], out=Xb2[:, :, None])
+                np.matmul(SY_cur, Z[:, :, None], out=Yb2[:, :, None])
+                x_end = np.matmul(SL_cur, Z[:, :, None])[:, :, 0]
             else:
-                Xb[:, s:e] = np.matmul(S_cur[:, :L * n], Z[:, :, None]).reshape(P, L, n)
+                Yb[:, s:e] = np.matmul(SY_cur[:, :L * n_y], Z[:, :, None]).reshape(P, L, n_y)
+                x_end = np.einsum("aij,aj->ai", bs.S[cur_stuck.astype(np.intp), q_of,
+                                                     (L - 1) * n:L * n], Z)
         if not friction:
-            x = Xb[:, e - 1].copy()
+            x = x_end
             return
         Mb[:, s:e] = mode[:, None]
-        X = Xb[:, s:e]
-        r_b = vdb(pb.c_rate, X)
-        lam_b = -w[:, None] - vdb(pb.hold, X)
+        r_b = Yb[:, s:e, 0]
+        lam_b = -w[:, None] - Yb[:, s:e, 1]
         hit = np.where((mode != 0)[:, None], r_b * mode[:, None] < 0, np.abs(lam_b) > col(c1))
         p = np.flatnonzero(hit.any(axis=1))
+        touched = p
+        if p.size:  # their states at every substep of the segment, in their phase
+            ph_p = (mode[p] == 0).astype(np.intp)
+            Xb[p, s:e] = np.einsum("aij,aj->ai", bs.S[ph_p, q_of[p], :L * n],
+                                   Z[p]).reshape(p.size, L, n)
         if 0 < p.size <= _FEW_EVENTS:
             first = s + hit[p].argmax(axis=1)
             for pa, ia in zip(p.tolist(), first.tolist(), strict=True):
@@ -434,7 +471,10 @@ def simulate_loop(
                 xs = np.where((jh[sel] == 0)[:, None], xe[sel],
                               Y[sel, np.maximum(jh[sel] - 1, 0)])
                 p, i, md, wp = p[sel], i[sel] + jh[sel], md[sel], wp[sel]
-        x = Xb[:, e - 1].copy()
+        if touched.size:  # their substeps were redone: measure them again
+            measure(s, e, touched)
+            x_end[touched] = Xb[touched, e - 1]
+        x = x_end
 
     # --- t = 0 -------------------------------------------------------------------------
     u = np.zeros(P)
@@ -469,18 +509,17 @@ def simulate_loop(
             i = e
         # --- record the period's substeps -------------------------------------------------
         blk = slice(j0 + 1, j0 + 1 + m_sub)
-        r_b = vdb(pb.c_rate, Xb)
-        theta_h[:, blk] = vdb(pb.c_theta, Xb)
+        r_b = Yb[:, :, 0]
+        theta_h[:, blk] = Yb[:, :, 2]
         rate_h[:, blk] = r_b
         torque_h[:, blk] = u[:, None]
         if friction:
             stuck_h[:, blk] = Mb == 0
-        Cx = ((Xb2.reshape(-1, n) @ pb.C.T).reshape(P, m_sub, -1) if shared
-              else np.matmul(Xb, pb.C.transpose(0, 2, 1)))
+        Cx = Yb[:, :, 3:]
         if frictionless:
             y = Cx + w[:, None, None] * D_b
         else:
-            w_tot = np.where(Mb == 0, -vdb(pb.hold, Xb), w[:, None] - Mb * col(c1) - col(c2) * r_b)
+            w_tot = np.where(Mb == 0, -Yb[:, :, 1], w[:, None] - Mb * col(c1) - col(c2) * r_b)
             y = Cx + w_tot[:, :, None] * D_b
         np.maximum(peak, np.abs(y).max(axis=1) if m_sub > 1 else np.abs(y[:, 0]), out=peak)
         if y_hist is not None:
