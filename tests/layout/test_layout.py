@@ -118,7 +118,8 @@ LAYERS = ["problem", "model", "references", "ocp", "loop", "attitude", "design",
 
 
 def test_data_flows_one_way():
-    """Nothing below the command line imports it; the front door is imported only by it."""
+    """Nothing below the command line imports it; the front door is imported only by it and
+    by the sweeps (an interface above the jobs)."""
     for name, path in MODULES.items():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module:
@@ -126,7 +127,8 @@ def test_data_flows_one_way():
                 if target.startswith("slewopt.cli"):
                     assert name.startswith("slewopt.cli"), f"{name} imports {target}"
                 if target.startswith("slewopt.jobs"):
-                    assert name.startswith(("slewopt.cli", "slewopt.jobs")), (
+                    # the sweep runs the front door's jobs, as the command line does
+                    assert name.startswith(("slewopt.cli", "slewopt.jobs", "slewopt.sweep")), (
                         f"{name} imports {target}")
 
 

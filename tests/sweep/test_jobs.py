@@ -11,6 +11,7 @@ from slewopt.sweep.engine import run_task
 from slewopt.sweep.spec import load_sweep
 
 TAMU = str(Path(__file__).resolve().parents[2] / "problems" / "tamu1991.toml")
+TWO_MASS = Path(__file__).resolve().parents[2] / "problems" / "two_mass.toml"
 
 
 def command(capsys, *argv):
@@ -51,3 +52,51 @@ def test_modes_task_is_the_modes_command(write_spec, capsys):
     assert [cols[f"f{k}_exact_hz"] for k in (1, 2, 3)] == pytest.approx(
         d["exact_frequencies_hz"], rel=1e-15)
     assert cols["total_inertia_ozf_in_s_2"] == pytest.approx(d["inertia"]["total"], rel=1e-12)
+
+
+def test_translation_columns_are_in_the_problems_units_and_equal_the_command(tmp_path, capsys):
+    """A translation problem's validate and simulate columns: metres, newtons and joules (the
+    problem's readout), never degrees; a draw is `simulate --seed NOISE_SEED` of its plant
+    (two_mass has no [uncertainty], so every draw's plant is the nominal one)."""
+    body = ('[options]\nlaw = "II"\ngains = [3, 4, 0]\nduration = 6.0\n'
+            "[draws]\ncount = 2\nseed = 1\nchunk = 2\n")
+    spec = tmp_path / "v.toml"
+    spec.write_text(f'problem = "{TWO_MASS}"\njob = "validate"\n{body}', encoding="utf-8")
+    rec = run_task(load_sweep(spec).tasks()[0])
+    assert rec["status"] == "ok", rec["reason"]
+    cols = rec["columns"]
+    assert not [c for c in cols if "deg" in c or "torque" in c or "root_moment" in c]
+    for c in ("overshoot_m", "abs_residual_position_m", "peak_force_N", "residual_energy_J"):
+        assert c in cols
+    d = command(capsys, "simulate", str(TWO_MASS), "--law", "II", "--gains", "3,4,0",
+                "--duration", "6", "--seed", str(int(cols["noise_seed"][1])))
+    assert cols["overshoot_m"][1] == pytest.approx(d["overshoot"], rel=1e-9)
+    assert cols["abs_residual_position_m"][1] == pytest.approx(abs(d["residual_position"]),
+                                                               rel=1e-9)
+    assert cols["peak_force_N"][1] == pytest.approx(d["peak_torque"], rel=1e-12)
+    assert cols["residual_energy_J"][1] == pytest.approx(d["residual_energy"], rel=1e-6)
+    # and the simulate job names the same units
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'problem = "{TWO_MASS}"\njob = "simulate"\n[options]\nlaw = "II"\n'
+                    'gains = [3, 4, 0]\nduration = 6.0\nseed = 5\n', encoding="utf-8")
+    rec = run_task(load_sweep(spec).tasks()[0])
+    d = command(capsys, "simulate", str(TWO_MASS), "--law", "II", "--gains", "3,4,0",
+                "--duration", "6", "--seed", "5")
+    assert rec["columns"]["overshoot_m"] == d["overshoot"]
+    assert rec["columns"]["residual_position_m"] == d["residual_position"]
+
+
+def test_front_door_checks_reach_a_task(write_spec):
+    """A flag the command refuses is refused in the task, with the command's message: more
+    modes than the model has, gains outside the stable region."""
+    _, rec = task_failed(write_spec, "mintime", "[options]\nmodes = 9\nelements = 2\n")
+    assert "--modes = 9" in rec["reason"] and "--elements 2 has" in rec["reason"]
+    _, rec = task_failed(write_spec, "validate", '[options]\nlaw = "II"\ngains = [-1, 800, 0]'
+                         "\n[draws]\ncount = 1\nseed = 0\n")
+    assert "gains = -1,800,0" in rec["reason"] and "Lyapunov-stable" in rec["reason"]
+
+
+def task_failed(write_spec, job, body):
+    rec = run_task(load_sweep(write_spec(body, f"{job}.toml", job=job)).tasks()[0])
+    assert rec["status"] == "failed"
+    return rec["columns"], rec

@@ -102,4 +102,6 @@ def test_draws_are_chunked(write_spec):
     assert len(tasks) == spec.n_tasks == math.ceil(1001 / 250)
     assert [t.draws for t in tasks] == [(0, 250, 4), (250, 500, 4), (500, 750, 4),
                                         (750, 1000, 4), (1000, 1001, 4)]
-    assert spec.options["modes"] == 6 and spec.options["elements"] == 12  # tune's defaults
+    # validate's defaults: 12 elements; modes unset, fitted in the task (6, or fewer if the
+    # model has fewer)
+    assert spec.options["modes"] is None and spec.options["elements"] == 12

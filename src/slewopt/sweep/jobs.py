@@ -1,18 +1,22 @@
-"""The jobs a sweep task runs: one function per job, the same library calls and defaults as
-the command of the same name (``slewopt modes``, ``mintime``, ``compare``, ``simulate``, and
-``tune --gains``'s Monte Carlo validation), returning table columns in the problem's units.
+"""The jobs a sweep task runs: one function per job, each a call of the front door
+(:mod:`slewopt.jobs`: ``min_time``, ``compare``, ``simulate``, and the checks and defaults of
+``modes`` and of ``validate``) with the spec's options as its keywords, so a task gets the
+command's flag checks, defaults and units; the job's numbers come back as table columns in the
+problem's units (its :func:`~slewopt.problem.readout.readout`: a translation problem's columns
+name its length and force units, not degrees and torques).
 
 Each job function takes the validated :class:`~slewopt.problem.spec.Problem` and the job's
 options (checked by :func:`check_options`) and returns a :class:`JobResult`: a status
 (``"ok"``, or ``"uncertified"`` for a minimum-time answer that misses its certificate), the
 reason, and columns of equal length (one row per task, per profile, or per draw).
 
-``validate`` differs from ``tune --gains`` in one respect, on purpose: every draw ``i`` has its
-own plant factors and its own noise stream, both derived from ``(seed, i)`` by
-:class:`numpy.random.SeedSequence`, so a draw's result does not depend on the chunk (the task)
-it is flown in, and draw ``i`` is exactly a one-member run of its plant with
-``seed = noise_seed`` (``slewopt simulate --seed``). ``tune --gains`` draws one batch from one
-seed; the distributions are the same, the individual draws are not.
+``validate`` differs from ``slewopt.validate`` (``tune --gains``) in one respect, on purpose:
+every draw ``i`` has its own plant factors and its own noise stream, both derived from
+``(seed, i)`` by :class:`numpy.random.SeedSequence`, so a draw's result does not depend on the
+chunk (the task) it is flown in, and draw ``i`` is exactly a one-member run of its plant with
+``seed = noise_seed`` (``slewopt simulate --seed``). ``slewopt.validate`` draws one batch from
+one seed; the distributions are the same, the individual draws are not. Its options are
+checked by the same functions as ``slewopt.validate``'s.
 """
 
 from __future__ import annotations
@@ -26,31 +30,37 @@ from typing import Any
 import numpy as np
 
 from slewopt.design.robust import FACTOR_NAMES, perturbed_problem
-from slewopt.design.sampled import sampled_loop_stability
 from slewopt.design.search import Constraints
-from slewopt.loop.experiment import LAWS, loop_config, make_reference, plant_problem, run_problem
-from slewopt.loop.laws import Gains
+from slewopt.jobs import compare, min_time, simulate
+from slewopt.jobs.checks import (
+    check_elements,
+    check_positive,
+    fit_modes,
+    stable_gains,
+)
+from slewopt.jobs.inputs import (
+    PAPER_GAINS,
+    gains_display,
+    gains_si,
+    refuse_rate_limit,
+    with_damping,
+)
+from slewopt.loop.experiment import LAWS, loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import simulate_loop
-from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
+from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, build_model, modal_model, truncate
 from slewopt.model.frequencies import compare_frequencies
-from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.ocp.solve import TRANSCRIPTIONS
 from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
-from slewopt.references.catalog import standard_profiles
-from slewopt.references.compare import compare_profiles
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.sweep.errors import SweepSpecError
 
 __all__ = ["JOBS", "OPTIONS", "PAPER_GAINS", "JobResult", "check_options", "draw_factors",
            "job_compare", "job_mintime", "job_modes", "job_simulate", "job_validate",
            "noise_seed", "unit_suffix"]
-
-#: The paper's gains of law I and II (the problem's torque unit per rad, per rad/s, -), the
-#: defaults of ``slewopt simulate``.
-PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0), "exact": (3000.0, 800.0, 0.0)}
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,12 @@ def _elements(default: int) -> _Opt:
     return _Opt("int", default, ">=1")
 
 
+def _modes(lowest: str = ">=1") -> _Opt:
+    """``modes``: unset means the command's default (or all the model has when fewer)."""
+    return _Opt("int", None, lowest, nullable=True)
+
+
+_MODEL = _Opt("str", "fe", choices=MODEL_KINDS)
 _SIM_SHARED = {
     "gains": _Opt("gains", None, nullable=True), "alpha": _Opt("float", None, "alpha",
                                                                 nullable=True),
@@ -86,32 +102,37 @@ _SIM_SHARED = {
     "damping": _Opt("float", None, "[0,1)", nullable=True),
 }
 
-#: Options of every job, with the defaults of the command of the same name.
+#: Options of every job: the keywords of the front-door function of the same name (the
+#: command's flags), with its defaults (``modes`` unset: the command's default).
 OPTIONS: dict[str, dict[str, _Opt]] = {
-    "modes": {"modes": _Opt("int", 6, ">=1"), "elements": _elements(DEFAULT_ELEMENTS)},
-    "mintime": {"modes": _Opt("int", 2, ">=0"), "elements": _elements(DEFAULT_ELEMENTS),
+    "modes": {"modes": _modes(), "elements": _elements(DEFAULT_ELEMENTS)},
+    "mintime": {"modes": _modes(">=0"), "elements": _elements(DEFAULT_ELEMENTS),
+                "model": _MODEL,
+                "method": _Opt("str", "auto", choices=("auto", "costate", "collocation")),
                 "transcription": _Opt("str", "trapezoidal", choices=tuple(sorted(TRANSCRIPTIONS))),
                 "mesh": _Opt("int", None, ">=1", nullable=True),
                 "rate_limit": _Opt("float", None, ">0", nullable=True)},
-    "compare": {"modes": _Opt("int", 10, ">=1"), "elements": _elements(DEFAULT_ELEMENTS),
+    "compare": {"modes": _modes(), "elements": _elements(DEFAULT_ELEMENTS), "model": _MODEL,
                 "alpha": _Opt("float", None, "alpha", nullable=True),
                 "mintime_modes": _Opt("int", 2, ">=-1")},
     "simulate": {"law": _Opt("str", None, choices=LAWS), **_SIM_SHARED,
                  "ideal": _Opt("bool", False), "seed": _Opt("int", 0, ">=0"),
-                 "modes": _Opt("int", 10, ">=1"), "elements": _elements(DEFAULT_ELEMENTS),
+                 "modes": _modes(), "elements": _elements(DEFAULT_ELEMENTS), "model": _MODEL,
                  "band": _Opt("float", 0.02, ">0"),
                  "plant": _Opt("str", "linear", choices=("linear", "nonlinear")),
-                 "allow_unstable": _Opt("bool", False)},
+                 "allow_unstable": _Opt("bool", False), "no_friction": _Opt("bool", False),
+                 "open_loop": _Opt("bool", False)},
     "validate": {"law": _Opt("str", None, choices=("I", "II")), **_SIM_SHARED,
-                 "modes": _Opt("int", 6, ">=1"), "elements": _elements(12),
+                 "modes": _modes(), "elements": _elements(12),
                  "max_overshoot": _Opt("float", None, ">=0", nullable=True),
                  "max_settling": _Opt("float", None, ">0", nullable=True),
-                 "max_saturation": _Opt("float", None, ">=0", nullable=True)},
+                 "max_saturation": _Opt("float", None, ">=0", nullable=True),
+                 "no_constraints": _Opt("bool", False)},
 }
 _RULES = {">=0": (lambda v: v >= 0, "must be >= 0"), ">=1": (lambda v: v >= 1, "must be >= 1"),
           ">=-1": (lambda v: v >= -1, "must be >= -1"), ">0": (lambda v: v > 0, "must be > 0"),
           "[0,1)": (lambda v: 0 <= v < 1, "must be in [0, 1)"),
-          "alpha": (lambda v: 0 <= v < 0.25, "must be in [0, 0.25)"), "": (lambda v: True, "")}
+          "alpha": (lambda v: 0 <= v <= 0.25, "must be in [0, 0.25]"), "": (lambda v: True, "")}
 
 
 def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
@@ -168,12 +189,15 @@ def unit_suffix(unit: str) -> str:
 
 
 def job_modes(problem: Problem, opts: dict) -> JobResult:
-    """``slewopt modes``: coupled and clamped natural frequencies [Hz], discretized and exact."""
-    model = build_model(problem, opts["elements"])
-    cmp = compare_frequencies(problem.structure, model, opts["modes"])
+    """``slewopt modes``: coupled and clamped natural frequencies [Hz], discretized and exact
+    (the command's checks: ``--elements``, ``--modes`` fitted to the model, default 6)."""
+    elements = check_elements(opts["elements"])
+    modes = fit_modes(problem, opts["modes"], 6, elements, lowest=1)
+    model = build_model(problem, elements)
+    cmp = compare_frequencies(problem.structure, model, modes)
     hz = 1.0 / (2 * np.pi)
     cols: dict[str, Any] = {}
-    for k in range(opts["modes"]):
+    for k in range(modes):
         cols[f"f{k + 1}_hz"] = cmp.coupled[k] * hz
         cols[f"f{k + 1}_exact_hz"] = cmp.coupled_exact[k] * hz
         cols[f"f{k + 1}_clamped_hz"] = cmp.clamped_exact[k] * hz
@@ -183,112 +207,101 @@ def job_modes(problem: Problem, opts: dict) -> JobResult:
     return JobResult("ok", cols)
 
 
+def _none_nan(v) -> float:
+    return math.nan if v is None else float(v)
+
+
 def job_mintime(problem: Problem, opts: dict) -> JobResult:
-    """``slewopt mintime``: the certified minimum-time slew (status ``uncertified`` if not)."""
-    m, u = problem.maneuver, problem.units
-    modal = truncate(build_model(problem, opts["elements"]), opts["modes"])
-    rate = opts["rate_limit"]
-    rate = None if rate is None else rate / to_display(1.0, u.torque)
-    res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
-                         transcription=TRANSCRIPTIONS[opts["transcription"]](),
-                         mesh=opts["mesh"], rate_limit=rate)
-    tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, problem.structure.total_inertia,
-                                    m.alpha).tf
-    freqs = modal.frequencies_hz
+    """``slewopt.min_time`` (``slewopt mintime``): the certified minimum-time slew (status
+    ``uncertified`` if not), with the problem's torque-rate limit when it has one."""
+    elements = check_elements(opts["elements"])
+    modes = fit_modes(problem, opts["modes"], 2, elements)
+    res = min_time(problem, modes, elements=elements, model=opts["model"],
+                   method=opts["method"], transcription=opts["transcription"],
+                   mesh=opts["mesh"], rate_limit=opts["rate_limit"])
+    d = res.data
+    m = problem.maneuver
+    tf_shaped = d.get("tf_torque_shaped")
+    if tf_shaped is None:
+        tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, problem.structure.total_inertia,
+                                        m.alpha).tf
+    freqs = modal_model(problem, modes, opts["model"], elements).frequencies_hz
     cols = {
-        "tf_s": res.tf, "tf_rigid_s": res.tf_rigid,
-        "tf_excess_pct": 100 * (res.tf / res.tf_rigid - 1), "tf_torque_shaped_s": tf_shaped,
-        "n_switches": len(res.switch_times), "terminal_error": res.terminal_error,
-        "certified": bool(res.certified),
+        "tf_s": d["tf"], "tf_rigid_s": d["tf_rigid"],
+        "tf_excess_pct": 100 * (d["tf"] / d["tf_rigid"] - 1), "tf_torque_shaped_s": tf_shaped,
+        "n_switches": len(d["switch_times"]), "terminal_error": _none_nan(d["terminal_error"]),
+        "certified": bool(d["certified"]),
         "f1_hz": float(freqs[0]) if len(freqs) else math.nan,
     }
-    reason = "; ".join(res.reasons)
-    return JobResult("ok" if res.certified else "uncertified", cols, reason)
+    reason = "; ".join(d["reasons"])
+    return JobResult("ok" if d["certified"] else "uncertified", cols, reason)
 
 
 def job_compare(problem: Problem, opts: dict) -> JobResult:
-    """``slewopt compare``: one row per profile (bang-bang, shaped, shapers, minimum time)."""
-    modal = truncate(build_model(problem, opts["elements"]), opts["modes"])
-    profiles = standard_profiles(problem, modal, alpha=opts["alpha"])
-    note = ""
-    if opts["mintime_modes"] >= 0:
-        k = min(opts["mintime_modes"], opts["modes"])
-        m = problem.maneuver
-        opt = solve_min_time(truncate(modal.model, k), m.start, m.angle, m.torque_limit)
-        if opt.certified:
-            profiles.append(dataclasses.replace(opt.profile(), name=f"minimum-time ({k} modes)"))
-        else:
-            note = f"minimum-time ({k} modes) not certified, left out: {'; '.join(opt.reasons)}"
-    cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf)
-    u = problem.units
-    t, e, ang = unit_suffix(u.torque), unit_suffix(u.torque), unit_suffix(u.angle)
-    has_moment = "root_moment" in modal.output_names
-    cols: dict[str, list] = {k: [] for k in (
-        "profile", "tf_s", "time_penalty", f"residual_energy_{e}", f"peak_root_moment_{t}",
-        f"peak_tip_deflection_{unit_suffix(u.length)}", f"peak_torque_{t}", f"angle_error_{ang}",
-        "band_lo", "band_hi")}
-    for mt in cmp.metrics:
-        lo, hi = mt.robustness.band
-        row = [mt.name, mt.tf, mt.time_penalty, to_display(mt.residual_energy, u.torque),
-               to_display(mt.peak_root_moment, u.torque) if has_moment else math.nan,
-               to_display(mt.peak_tip_deflection, u.length) if has_moment else math.nan,
-               to_display(mt.peak_torque, u.torque), to_display(mt.angle_error, u.angle),
-               float(lo), float(hi)]
-        for key, value in zip(cols, row, strict=True):
-            cols[key].append(value)
-    return JobResult("ok", cols, note, rows=len(cmp.metrics))
+    """``slewopt.compare`` (``slewopt compare``): one row per profile (bang-bang, shaped,
+    shapers, minimum time), in the units of its ``units`` map."""
+    res = compare(problem, modes=opts["modes"], elements=opts["elements"], model=opts["model"],
+                  alpha=opts["alpha"], mintime_modes=opts["mintime_modes"])
+    d = res.data
+    u = d["units"]
+    rows = d["profiles"]
+    cols: dict[str, list] = {"profile": [r["name"] for r in rows], "tf_s": [r["tf"] for r in rows],
+                             "time_penalty": [r["time_penalty"] for r in rows]}
+    for name in ("residual_energy", "peak_root_moment", "peak_tip_deflection", "peak_torque",
+                 "angle_error"):
+        cols[f"{name}_{unit_suffix(u[name])}"] = [_none_nan(r[name]) for r in rows]
+    cols["band_lo"] = [math.nan if r["robustness_band"] is None else r["robustness_band"][0]
+                       for r in rows]
+    cols["band_hi"] = [math.nan if r["robustness_band"] is None else r["robustness_band"][1]
+                       for r in rows]
+    return JobResult("ok", cols, "; ".join(d["notes"]), rows=len(rows))
 
 
-def _gains(opts: dict, law: str, problem: Problem) -> tuple[float, float, float]:
-    g = PAPER_GAINS[law] if opts["gains"] is None else opts["gains"]
-    k = 1.0 / to_display(1.0, problem.units.torque)
-    return g[0] * k, g[1] * k, g[2]
-
-
-def _with_damping(problem: Problem, damping: float | None) -> Problem:
-    if damping is None:
-        return problem
-    return dataclasses.replace(problem, structure=dataclasses.replace(
-        problem.structure, damping_ratio=damping))
+def _metric_columns(problem: Problem) -> dict[str, tuple[str, Any]]:
+    """Column name and SI-to-display conversion of every closed-loop metric, in the problem's
+    readout (a rotation problem: ``overshoot_deg``; a translation one: ``overshoot_mm``)."""
+    r = readout(problem)
+    pos, eff, en = unit_suffix(r.position), unit_suffix(r.effort), unit_suffix(r.energy)
+    moment = unit_suffix(problem.units.torque)
+    k_moment = to_display(1.0, problem.units.torque)
+    return {"overshoot": (f"overshoot_{pos}", r.pos), "settling_time": ("settling_time_s", None),
+            "residual_angle": (f"abs_residual_{r.position_name}_{pos}", r.pos),
+            "peak_torque": (f"peak_{r.effort_name}_{eff}", r.eff),
+            "saturation_time": ("saturation_time_s", None),
+            "residual_energy": (f"residual_energy_{en}", r.en),
+            "peak_root_moment": (f"peak_root_moment_{moment}",
+                                 lambda v: np.asarray(v, float) * k_moment)}
 
 
 def job_simulate(problem: Problem, opts: dict) -> JobResult:
-    """``slewopt simulate``: one closed-loop run and its metrics (and the sampled loop's
-    spectral radius of a realistic linear run)."""
-    law = opts["law"]
-    problem = _with_damping(plant_problem(problem, ideal=opts["ideal"]), opts["damping"])
-    u = problem.units
-    g = _gains(opts, law, problem)
-    gains = Gains(*g, allow_unstable=opts["allow_unstable"])
-    u_max = None if opts["umax"] is None else opts["umax"] / to_display(1.0, u.torque)
-    common = dict(ideal=opts["ideal"], alpha=opts["alpha"], u_max=u_max, seed=opts["seed"],
-                  duration=opts["duration"], band_fraction=opts["band"])
-    if opts["plant"] == "nonlinear":
-        from slewopt.loop.nonlinear import run_problem_nonlinear
-
-        result = run_problem_nonlinear(problem, law, gains, n_elements=opts["elements"],
-                                       n_flexible=opts["modes"], hot=True, **common)
-        modal = result.modal
-    else:
-        modal = truncate(build_model(problem, opts["elements"]), opts["modes"])
-        result = run_problem(problem, modal, law, gains, **common)
-    met = result.metrics.member(0)
-    r = readout(problem)  # the conversions of `slewopt simulate`, to the last bit
-    ang, t = unit_suffix(r.position), unit_suffix(u.torque)
+    """``slewopt.simulate`` (``slewopt simulate``): one closed-loop run and its metrics (and
+    the sampled loop's spectral radius of a realistic linear run)."""
+    res = simulate(problem, opts["law"], gains=opts["gains"], alpha=opts["alpha"],
+                   umax=opts["umax"], ideal=opts["ideal"], seed=opts["seed"], modes=opts["modes"],
+                   elements=opts["elements"], model=opts["model"], duration=opts["duration"],
+                   band=opts["band"], damping=opts["damping"], plant=opts["plant"],
+                   allow_unstable=opts["allow_unstable"], no_friction=opts["no_friction"],
+                   open_loop=opts["open_loop"])
+    d = res.data
+    r = readout(problem)
+    names = _metric_columns(problem)
+    over, resid = r.key("overshoot"), r.key("residual_angle", neutral="residual_position")
+    settle = d["settling_time_s"]
     cols = {
-        f"overshoot_{ang}": float(r.pos(met["overshoot"])),
-        "settling_time_s": met["settling_time"],
-        f"residual_angle_{ang}": float(r.pos(met["residual_angle"])),
-        f"peak_torque_{t}": to_display(met["peak_torque"], u.torque),
-        "saturation_time_s": met["saturation_time"],
-        f"residual_energy_{unit_suffix(r.energy)}": float(r.en(met["residual_energy"])),
-        f"peak_root_moment_{t}": to_display(met["peak_root_moment"], u.torque),
+        names["overshoot"][0]: d[over],
+        "settling_time_s": math.inf if settle is None else settle,
+        # signed, as `slewopt simulate` prints it
+        names["residual_angle"][0].replace("abs_", "", 1): d[resid],
+        names["peak_torque"][0]: d["peak_torque"],
+        "saturation_time_s": d["saturation_time_s"],
+        names["residual_energy"][0]: d["residual_energy"],
     }
-    if not opts["ideal"] and opts["plant"] == "linear":
-        cfg = result.config
-        stab = sampled_loop_stability(modal, gains.as_array(), cfg.sample_rate, cfg.sensors.rate)
-        cols["spectral_radius"] = stab.spectral_radius
-    return JobResult("ok", cols)
+    if d["peak_root_moment"] is not None:  # a structure with beams
+        cols[names["peak_root_moment"][0]] = d["peak_root_moment"]
+    loop = d.get("sampled_loop")
+    if loop is not None:
+        cols["spectral_radius"] = loop["spectral_radius"]
+    return JobResult("ok", {k: float(v) for k, v in cols.items()})
 
 
 def draw_factors(problem: Problem, seed: int, draws: range) -> np.ndarray:
@@ -307,32 +320,66 @@ def noise_seed(seed: int, draw: int) -> int:
     return int(ss.generate_state(1, np.uint64)[0])
 
 
+def _validation_inputs(problem: Problem, opts: dict):
+    """The checks and defaults of ``slewopt.validate`` for given gains: the realistic plant,
+    the gains (SI), law II's reference shape and the constraints (SI)."""
+    law = opts["law"]
+    refuse_rate_limit(problem, "validate")
+    u = problem.units
+    k = 1.0 / to_display(1.0, u.torque)
+    gd = gains_display(opts["gains"], law, flag="gains")
+    stable_gains(gd, "gains", u.torque)
+    gains = np.array(gains_si(opts["gains"], law, u.torque, flag="gains"))
+    m = problem.maneuver
+    if law == "II":
+        alpha = m.alpha if opts["alpha"] is None else opts["alpha"]
+        if not 0 <= alpha < 0.25:
+            raise ValueError(f"alpha = {alpha:g}: must be in [0, 0.25)")
+        u_ref = m.torque_limit if opts["umax"] is None else opts["umax"] * k
+        if not 0 < u_ref <= m.torque_limit * (1 + 1e-12):
+            raise ValueError(f"umax = {opts['umax']:g}: must be in (0, torque_limit = "
+                             f"{m.torque_limit / k:g}] (the reference never asks more than the "
+                             "actuator)")
+    else:
+        used = [f for f in ("alpha", "umax") if opts[f] is not None]
+        if used:
+            raise ValueError(f"{', '.join(used)}: only for law II (law I has no reference "
+                             "torque shape)")
+        alpha = u_ref = None
+    t = problem.tuning
+    k_ang = 1.0 / to_display(1.0, u.angle)
+
+    def pick(given, from_file, scale, name, unit, zero=True):
+        if given is not None:
+            return check_positive(given, name, unit, zero=zero) * scale
+        return None if opts["no_constraints"] else from_file
+
+    cons = Constraints(
+        max_overshoot=pick(opts["max_overshoot"], t.max_overshoot, k_ang, "max_overshoot",
+                           u.angle),
+        max_settling=pick(opts["max_settling"], t.max_settling, 1.0, "max_settling", "s",
+                          zero=False),
+        max_saturation=pick(opts["max_saturation"], t.max_saturation, 1.0, "max_saturation",
+                            "s"))
+    return with_damping(problem, opts["damping"]), gains, alpha, u_ref, cons
+
+
 def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int]) -> JobResult:
-    """``slewopt tune --gains``'s validation for draws ``start <= i < stop`` of ``seed``: one
-    batched realistic run, one plant and one noise stream per draw; one row per draw."""
+    """``slewopt.validate``'s Monte Carlo validation of given gains for draws
+    ``start <= i < stop`` of ``seed``: one batched realistic run, one plant and one noise
+    stream per draw; one row per draw."""
     start, stop, seed = draws
     law = opts["law"]
-    problem = _with_damping(plant_problem(problem), opts["damping"])
-    u = problem.units
-    gains = Gains(*_gains(opts, law, problem)).as_array()
-    k_ang = 1.0 / to_display(1.0, u.angle)
-    t = problem.tuning
-
-    def pick(value: float | None, default: float | None, scale: float = 1.0) -> float | None:
-        return default if value is None else value * scale
-
-    cons = Constraints(max_overshoot=pick(opts["max_overshoot"], t.max_overshoot, k_ang),
-                       max_settling=pick(opts["max_settling"], t.max_settling),
-                       max_saturation=pick(opts["max_saturation"], t.max_saturation))
+    problem, gains, alpha, u_ref, cons = _validation_inputs(problem, opts)
+    ne = check_elements(opts["elements"])
+    nf = fit_modes(problem, opts["modes"], 6, ne)
     index = range(start, stop)
     factors = draw_factors(problem, seed, index)
     seeds = tuple(noise_seed(seed, i) for i in index)
     config = dataclasses.replace(loop_config(problem, duration=opts["duration"]),
                                  member_seeds=seeds)
-    ne, nf = opts["elements"], opts["modes"]
     nominal = truncate(build_model(problem, ne), nf)
-    u_ref = None if opts["umax"] is None else opts["umax"] / to_display(1.0, u.torque)
-    ref = make_reference(problem, nominal, law, config, alpha=opts["alpha"], u_max=u_ref)
+    ref = make_reference(problem, nominal, law, config, alpha=alpha, u_max=u_ref)
     m = problem.maneuver
     plants, x0 = [], []
     for f in factors:
@@ -349,21 +396,15 @@ def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int]) -> J
           "residual_angle": np.abs(met.residual_angle), "peak_torque": met.peak_torque,
           "saturation_time": met.saturation_time, "residual_energy": energy,
           "peak_root_moment": met.peak_root_moment}
-    ang, tq = unit_suffix(u.angle), unit_suffix(u.torque)
-    ka, kt = to_display(1.0, u.angle), to_display(1.0, u.torque)
-    scale = {"overshoot": (f"overshoot_{ang}", ka), "settling_time": ("settling_time_s", 1.0),
-             "residual_angle": (f"abs_residual_angle_{ang}", ka),
-             "peak_torque": (f"peak_torque_{tq}", kt),
-             "saturation_time": ("saturation_time_s", 1.0),
-             "residual_energy": (f"residual_energy_{tq}", kt),
-             "peak_root_moment": (f"peak_root_moment_{tq}", kt)}
     cols: dict[str, Any] = {"draw": np.arange(start, stop), "noise_seed": np.array(
         seeds, dtype=np.uint64)}
     for i, name in enumerate(FACTOR_NAMES):
         cols[f"factor_{name}"] = factors[:, i]
-    for key, values in si.items():
-        col, k = scale[key]
-        cols[col] = np.asarray(values, float) * k
+    for key, (col, conv) in _metric_columns(problem).items():
+        if key == "peak_root_moment" and "root_moment" not in nominal.output_names:
+            continue  # no beams: no root moment
+        values = np.asarray(si[key], float)
+        cols[col] = values if conv is None else np.asarray(conv(values), float)
     viol = cons.violations({**si, "stability_margin": np.ones(len(index))})
     ok = np.ones(len(index), bool)
     for key, v in viol.items():

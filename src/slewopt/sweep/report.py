@@ -25,8 +25,8 @@ _MAIN = {"modes": ("f1_hz", "f2_hz", "f3_hz"),
          "mintime": ("tf_s", "tf_excess_pct", "n_switches", "f1_hz"),
          "compare": ("tf_s", "residual_energy", "peak_root_moment"),
          "simulate": ("overshoot", "settling_time_s", "residual_energy"),
-         "validate": ("overshoot", "settling_time_s", "abs_residual_angle", "residual_energy",
-                      "peak_root_moment")}
+         "validate": ("overshoot", "settling_time_s", "abs_residual_angle",
+                      "abs_residual_position", "residual_energy", "peak_root_moment")}
 _NOT_METRICS = ("task", "key", "status", "reason", "task_seconds", "draw", "noise_seed",
                 "draw_start", "draw_stop", "certified", "profile")
 

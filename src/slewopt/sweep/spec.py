@@ -57,7 +57,7 @@ __all__ = ["DEFAULT_CHUNK", "FORMAT", "Axis", "Draws", "SweepSpec", "SweepSpecEr
            "canonical_hash", "load_sweep", "parse_sweep"]
 
 #: Version of the task-key recipe; bump when a job's meaning changes.
-FORMAT = 1
+FORMAT = 2
 #: Draws per validation task unless the spec says otherwise (a batched loop of this size
 #: costs seconds, so the per-task overhead of any engine is small against it).
 DEFAULT_CHUNK = 250
