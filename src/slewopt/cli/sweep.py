@@ -95,6 +95,8 @@ def run(args) -> int:
          "uncertified": counts["uncertified"], "failed": counts["failed"],
          "skipped": len(tasks) - len(todo), "seconds": seconds, "rows": len(frame),
          "table": str(store.table_path), "parts": str(store.parts)}
+    if store.histories is not None:
+        d["histories"] = str(store.histories)
     stats = validation_summary(spec, frame, args.level) if spec.job == "validate" else None
     if stats is not None:
         d["statistics"] = stats

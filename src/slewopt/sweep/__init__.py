@@ -20,6 +20,7 @@ _HOME = {
     "failed_record": "slewopt.sweep.engine",
     "FORMAT": "slewopt.sweep.spec",
     "grid_metrics": "slewopt.sweep.report",
+    "HISTORY_JOBS": "slewopt.sweep.spec",
     "job_compare": "slewopt.sweep.jobs",
     "job_mintime": "slewopt.sweep.jobs",
     "job_modes": "slewopt.sweep.jobs",

@@ -46,7 +46,8 @@ def failed_record(task: Task, reason: str, seconds: float = 0.0) -> Record:
     if task.draws is not None:
         cols.update(draw_start=task.draws[0], draw_stop=task.draws[1])
     return {"task": task.index, "key": task.key, "status": "failed", "reason": reason,
-            "rows": 1, "columns": cols, "seconds": seconds}
+            "rows": 1, "columns": cols, "seconds": seconds,
+            "histories": {} if task.histories else None}
 
 
 def run_task(task: Task) -> Record:
@@ -56,14 +57,16 @@ def run_task(task: Task) -> Record:
     -------
     dict
         ``task``, ``key``, ``status`` (``ok``, ``uncertified`` or ``failed``), ``reason``,
-        ``rows``, ``columns`` (name -> scalar or array of ``rows``) and ``seconds``.
+        ``rows``, ``columns`` (name -> scalar or array of ``rows``), ``seconds`` and
+        ``histories`` (name -> array, SI, when the task asks for them, else ``None``).
     """
     t0 = time.perf_counter()
     try:
         problem = parse_problem(task.problem, task.source)
         job = _job(task.job)
-        res = job(problem, task.options) if task.draws is None else job(
-            problem, task.options, task.draws)
+        kw = {"histories": True} if task.histories else {}
+        res = job(problem, task.options, **kw) if task.draws is None else job(
+            problem, task.options, task.draws, **kw)
     except ProblemError as exc:
         return failed_record(task, f"invalid grid point: {exc}", time.perf_counter() - t0)
     except Exception as exc:  # any failure of the task is its result, recorded with why
@@ -72,7 +75,8 @@ def run_task(task: Task) -> Record:
         return failed_record(task, reason, time.perf_counter() - t0)
     cols = {**{k: v for k, v in task.point.items()}, **res.columns}
     return {"task": task.index, "key": task.key, "status": res.status, "reason": res.reason,
-            "rows": res.rows, "columns": cols, "seconds": time.perf_counter() - t0}
+            "rows": res.rows, "columns": cols, "seconds": time.perf_counter() - t0,
+            "histories": (res.histories or {}) if task.histories else None}
 
 
 @contextmanager

@@ -65,12 +65,14 @@ __all__ = ["JOBS", "OPTIONS", "PAPER_GAINS", "JobResult", "check_options", "draw
 
 @dataclass(frozen=True)
 class JobResult:
-    """What a job returns: ``status`` (``"ok"`` or ``"uncertified"``), why, and columns."""
+    """What a job returns: ``status`` (``"ok"`` or ``"uncertified"``), why, columns, and
+    the time histories when asked (name -> array, SI)."""
 
     status: str
     columns: dict[str, Any]
     reason: str = ""
     rows: int = 1
+    histories: dict[str, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -211,9 +213,10 @@ def _none_nan(v) -> float:
     return math.nan if v is None else float(v)
 
 
-def job_mintime(problem: Problem, opts: dict) -> JobResult:
+def job_mintime(problem: Problem, opts: dict, *, histories: bool = False) -> JobResult:
     """``slewopt.min_time`` (``slewopt mintime``): the certified minimum-time slew (status
-    ``uncertified`` if not), with the problem's torque-rate limit when it has one."""
+    ``uncertified`` if not), with the problem's torque-rate limit when it has one
+    (``histories``: its arrays, e.g. ``t``, ``x``, ``u``)."""
     elements = check_elements(opts["elements"])
     modes = fit_modes(problem, opts["modes"], 2, elements)
     res = min_time(problem, modes, elements=elements, model=opts["model"],
@@ -234,7 +237,8 @@ def job_mintime(problem: Problem, opts: dict) -> JobResult:
         "f1_hz": float(freqs[0]) if len(freqs) else math.nan,
     }
     reason = "; ".join(d["reasons"])
-    return JobResult("ok" if d["certified"] else "uncertified", cols, reason)
+    hist = {k: np.asarray(v) for k, v in res.arrays.items()} if histories else None
+    return JobResult("ok" if d["certified"] else "uncertified", cols, reason, histories=hist)
 
 
 def job_compare(problem: Problem, opts: dict) -> JobResult:
@@ -273,9 +277,10 @@ def _metric_columns(problem: Problem) -> dict[str, tuple[str, Any]]:
                                  lambda v: np.asarray(v, float) * k_moment)}
 
 
-def job_simulate(problem: Problem, opts: dict) -> JobResult:
+def job_simulate(problem: Problem, opts: dict, *, histories: bool = False) -> JobResult:
     """``slewopt.simulate`` (``slewopt simulate``): one closed-loop run and its metrics (and
-    the sampled loop's spectral radius of a realistic linear run)."""
+    the sampled loop's spectral radius of a realistic linear run; ``histories``: ``t``,
+    ``theta``, ``rate``, ``torque``, SI)."""
     res = simulate(problem, opts["law"], gains=opts["gains"], alpha=opts["alpha"],
                    umax=opts["umax"], ideal=opts["ideal"], seed=opts["seed"], modes=opts["modes"],
                    elements=opts["elements"], model=opts["model"], duration=opts["duration"],
@@ -301,7 +306,8 @@ def job_simulate(problem: Problem, opts: dict) -> JobResult:
     loop = d.get("sampled_loop")
     if loop is not None:
         cols["spectral_radius"] = loop["spectral_radius"]
-    return JobResult("ok", {k: float(v) for k, v in cols.items()})
+    hist = {k: np.asarray(v) for k, v in res.arrays.items()} if histories else None
+    return JobResult("ok", {k: float(v) for k, v in cols.items()}, histories=hist)
 
 
 def draw_factors(problem: Problem, seed: int, draws: range) -> np.ndarray:
@@ -364,10 +370,12 @@ def _validation_inputs(problem: Problem, opts: dict):
     return with_damping(problem, opts["damping"]), gains, alpha, u_ref, cons
 
 
-def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int]) -> JobResult:
+def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int], *,
+                 histories: bool = False) -> JobResult:
     """``slewopt.validate``'s Monte Carlo validation of given gains for draws
     ``start <= i < stop`` of ``seed``: one batched realistic run, one plant and one noise
-    stream per draw; one row per draw."""
+    stream per draw; one row per draw (``histories``: ``t`` and, one row per draw, ``draw``,
+    ``theta``, ``rate``, ``torque``, ``stuck``, SI)."""
     start, stop, seed = draws
     law = opts["law"]
     problem, gains, alpha, u_ref, cons = _validation_inputs(problem, opts)
@@ -411,7 +419,11 @@ def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int]) -> J
         cols[f"meets_{key}"] = v <= 0
         ok &= v <= 0
     cols["meets_all"] = ok
-    return JobResult("ok", cols, rows=len(index))
+    saved = None
+    if histories:
+        saved = {"t": hist.t, "draw": np.arange(start, stop), "theta": hist.theta,
+                 "rate": hist.rate, "torque": hist.torque, "stuck": hist.stuck}
+    return JobResult("ok", cols, rows=len(index), histories=saved)
 
 
 JOBS = ("modes", "mintime", "compare", "simulate", "validate")

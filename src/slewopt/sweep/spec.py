@@ -12,6 +12,8 @@ The format::
     problem = "../tamu1991.toml"      # required: base problem file, relative to the spec
     job = "mintime"                   # required: one of JOBS
     description = "..."               # optional
+    histories = true                  # optional (default false): also store each task's time
+                                      # histories as NPZ (jobs mintime, simulate, validate)
 
     [options]                         # optional: the job's options (see jobs.OPTIONS)
     modes = 1
@@ -53,15 +55,17 @@ from slewopt.problem.units import split_quantity
 from slewopt.sweep.errors import SweepSpecError
 from slewopt.sweep.jobs import JOBS, check_options
 
-__all__ = ["DEFAULT_CHUNK", "FORMAT", "Axis", "Draws", "SweepSpec", "SweepSpecError", "Task",
-           "canonical_hash", "load_sweep", "parse_sweep"]
+__all__ = ["DEFAULT_CHUNK", "FORMAT", "HISTORY_JOBS", "Axis", "Draws", "SweepSpec",
+           "SweepSpecError", "Task", "canonical_hash", "load_sweep", "parse_sweep"]
 
 #: Version of the task-key recipe; bump when a job's meaning changes.
 FORMAT = 2
 #: Draws per validation task unless the spec says otherwise (a batched loop of this size
 #: costs seconds, so the per-task overhead of any engine is small against it).
 DEFAULT_CHUNK = 250
-_TOP = ("problem", "job", "description", "options", "axes", "draws")
+_TOP = ("problem", "job", "description", "histories", "options", "axes", "draws")
+#: Jobs whose tasks have time histories to store (``histories = true``).
+HISTORY_JOBS = ("mintime", "simulate", "validate")
 _DRAWS = ("count", "seed", "chunk")
 _FORMS = ("linspace", "logspace")
 
@@ -130,6 +134,9 @@ class Task:
         Axis field -> number in the axis unit (the grid point).
     draws : tuple of int or None
         ``(start, stop, seed)`` of the draws this task flies (validate), else ``None``.
+    histories : bool
+        Also return the task's time histories (they do not change its results, so they are
+        not part of its key).
     """
 
     index: int
@@ -140,6 +147,7 @@ class Task:
     source: str
     point: dict
     draws: tuple[int, int, int] | None = None
+    histories: bool = False
 
 
 @dataclass(frozen=True)
@@ -160,6 +168,8 @@ class SweepSpec:
     axes : tuple of Axis
     draws : Draws or None
     description : str
+    histories : bool
+        Store each task's time histories as NPZ beside its part.
     """
 
     path: Path | None
@@ -170,6 +180,7 @@ class SweepSpec:
     axes: tuple[Axis, ...]
     draws: Draws | None
     description: str = ""
+    histories: bool = False
 
     @property
     def digest(self) -> str:
@@ -180,6 +191,7 @@ class SweepSpec:
             "axes": [[a.field, list(a.values)] for a in self.axes],
             "draws": None if self.draws is None else [self.draws.count, self.draws.seed,
                                                       self.draws.chunk],
+            **({"histories": True} if self.histories else {}),
         })
 
     @property
@@ -213,7 +225,7 @@ class SweepSpec:
                 key = canonical_hash({"format": FORMAT, "job": self.job, "options": self.options,
                                       "problem": data, "draws": chunk})
                 out.append(Task(len(out), key, self.job, self.options, data,
-                                str(self.problem_path), point, chunk))
+                                str(self.problem_path), point, chunk, self.histories))
         return out
 
 
@@ -397,8 +409,14 @@ def _parse(data: Mapping[str, Any], src: Path | None) -> SweepSpec:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise SweepSpecError("description", description, "must be a string")
+    histories = data.get("histories", False)
+    if not isinstance(histories, bool):
+        raise SweepSpecError("histories", histories, "must be true or false")
+    if histories and job not in HISTORY_JOBS:
+        raise SweepSpecError("histories", histories, f"job = {job!r} has no time histories; "
+                             f"only {', '.join(map(repr, HISTORY_JOBS))} do")
     return SweepSpec(src, problem_path, problem_data, job, options, tuple(axes), draws,
-                     description)
+                     description, histories)
 
 
 def _draws(table: Any, job: str) -> Draws:

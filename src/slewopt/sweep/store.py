@@ -5,11 +5,14 @@ Layout of ``DIR``::
     manifest.json            the spec's digest and text, the job, the axes and their units
     parts/<task key>.parquet one per finished task (ok, uncertified or failed), written
                              atomically (temporary file + rename) as the task finishes
+    histories/<task key>.npz the task's time histories (SI; only with ``histories = true``),
+                             written atomically before its part (a failed task: an empty one)
     table.parquet            every part in task order, rewritten atomically after each run
 
 A part exists completely or not at all, and is named by its task key, so a rerun after a kill
-(of the driver or of a worker) computes exactly the tasks without a part, and no task is ever
-stored twice. A folder made for another spec is refused.
+(of the driver or of a worker) computes exactly the tasks without a part (with histories: the
+tasks without both a part and its NPZ), and no task is ever stored twice. A folder made for
+another spec is refused.
 """
 
 from __future__ import annotations
@@ -55,9 +58,13 @@ class Store:
                                  f"{MANIFEST}: not a sweep folder (use a new or empty one)")
         else:
             self._write_manifest()
-        self.parts.mkdir(parents=True, exist_ok=True)
-        for stale in self.parts.glob(".*"):  # a write cut short by a kill (never a part)
-            stale.unlink(missing_ok=True)
+        self.histories = self.root / "histories" if spec.histories else None
+        for folder in (self.parts, self.histories):
+            if folder is None:
+                continue
+            folder.mkdir(parents=True, exist_ok=True)
+            for stale in folder.glob(".*"):  # a write cut short by a kill (never a result)
+                stale.unlink(missing_ok=True)
 
     def _write_manifest(self) -> None:
         s = self.spec
@@ -77,12 +84,32 @@ class Store:
         atomic_write(self.root / MANIFEST, write)
 
     def done_keys(self) -> set[str]:
-        """Keys of the tasks with a part (temporary files of a killed write are ignored)."""
-        return {p.stem for p in self.parts.glob("*.parquet") if not p.name.startswith(".")}
+        """Keys of the tasks with a part, and with its histories when the spec stores them
+        (temporary files of a killed write are ignored)."""
+        done = {p.stem for p in self.parts.glob("*.parquet") if not p.name.startswith(".")}
+        if self.histories is not None:
+            done &= {p.stem for p in self.histories.glob("*.npz") if not p.name.startswith(".")}
+        return done
+
+    def history_path(self, key: str) -> Path:
+        """``DIR/histories/<key>.npz`` (a spec with ``histories = true``)."""
+        if self.histories is None:
+            raise ValueError("this sweep stores no histories (histories = true in the spec)")
+        return self.histories / f"{key}.npz"
 
     def write(self, record: dict[str, Any]) -> Path:
-        """Store one task's record as its part, atomically."""
+        """Store one task's record as its part, atomically (its histories first, when the
+        spec stores them)."""
         import pandas as pd
+
+        if self.histories is not None:
+            arrays = {k: np.asarray(v) for k, v in (record.get("histories") or {}).items()}
+
+            def write_npz(tmp: Path) -> None:
+                with open(tmp, "wb") as fh:  # a file object: numpy adds no suffix
+                    np.savez(fh, **arrays)
+
+            atomic_write(self.history_path(record["key"]), write_npz)
 
         n = int(record["rows"])
         data: dict[str, Any] = {"task": np.full(n, record["task"], dtype=np.int64),
