@@ -23,6 +23,7 @@ _FRONT_DOOR = {
     "load_problem": "slewopt.problem.load",
     "min_time": "slewopt.jobs.mintime",
     "compare": "slewopt.jobs.comparison",
+    "frontier": "slewopt.jobs.frontier",
     "surfaces": "slewopt.jobs.surface_maps",
     "simulate": "slewopt.jobs.simulation",
     "tune": "slewopt.jobs.tuning",

@@ -100,3 +100,18 @@ def task_failed(write_spec, job, body):
     rec = run_task(load_sweep(write_spec(body, f"{job}.toml", job=job)).tasks()[0])
     assert rec["status"] == "failed"
     return rec["columns"], rec
+
+
+def test_frontier_task_is_the_frontier_command(write_spec, capsys):
+    cols, rec = task(write_spec, "frontier", "[options]\nmodes = 1\nelements = 4\n"
+                     "rates = [2000, 5000]\n")
+    d = command(capsys, "frontier", TAMU, "--modes", "1", "--elements", "4", "--rates",
+                "2000,5000")
+    assert rec["rows"] == 2 and cols["rate_ozf_in_s"] == [2000.0, 5000.0]
+    assert cols["tf_s"] == [p["tf"] for p in d["points"]]
+    assert cols["certified"] == [True, True] and rec["status"] == "ok"
+    assert cols["n_holds"] == [p["n_holds"] for p in d["points"]]
+    # a lower rate limit costs time: the frontier falls with the rate, above bang-bang
+    assert cols["tf_s"][0] > cols["tf_s"][1] > d["tf_bang_bang"]
+    assert cols["tf_excess_pct"][1] == pytest.approx(
+        100 * (d["points"][1]["tf"] / d["tf_bang_bang"] - 1), rel=1e-12)

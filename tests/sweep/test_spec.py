@@ -2,6 +2,7 @@
 says."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,8 +57,8 @@ def test_empty_axis_and_zero_draws(write_spec):
 def test_bad_top_keys_jobs_and_options(write_spec):
     assert "unknown key; allowed" in error(write_spec, "axis = 3\n")
     assert "did you mean 'axes'" in error(write_spec, "axis = 3\n")
-    msg = error(write_spec, "", job="frontier")
-    assert "job = 'frontier'" in msg and "'mintime'" in msg
+    msg = error(write_spec, "", job="tune")
+    assert "job = 'tune'" in msg and "'mintime'" in msg and "'frontier'" in msg
     msg = error(write_spec, "[options]\nmodez = 3\n")
     assert "options.modez" in msg and "allowed: modes, elements" in msg
     assert "options.modes = 0: must be >= 1" in error(write_spec, "[options]\nmodes = 0\n")
@@ -105,3 +106,11 @@ def test_draws_are_chunked(write_spec):
     # validate's defaults: 12 elements; modes unset, fitted in the task (6, or fewer if the
     # model has fewer)
     assert spec.options["modes"] is None and spec.options["elements"] == 12
+
+
+def test_the_shipped_specs_load():
+    """Every spec in problems/sweeps is valid, with the tasks its comments promise."""
+    folder = Path(__file__).resolve().parents[2] / "problems" / "sweeps"
+    n = {p.name: load_sweep(p).n_tasks for p in sorted(folder.glob("*.toml"))}
+    assert n == {"design_study.toml": 100, "frontier_study.toml": 3,
+                 "law2_validation.toml": 400}

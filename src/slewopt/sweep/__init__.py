@@ -22,6 +22,7 @@ _HOME = {
     "grid_metrics": "slewopt.sweep.report",
     "HISTORY_JOBS": "slewopt.sweep.spec",
     "job_compare": "slewopt.sweep.jobs",
+    "job_frontier": "slewopt.sweep.jobs",
     "job_mintime": "slewopt.sweep.jobs",
     "job_modes": "slewopt.sweep.jobs",
     "job_simulate": "slewopt.sweep.jobs",

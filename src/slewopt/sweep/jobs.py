@@ -31,7 +31,7 @@ import numpy as np
 
 from slewopt.design.robust import FACTOR_NAMES, perturbed_problem
 from slewopt.design.search import Constraints
-from slewopt.jobs import compare, min_time, simulate
+from slewopt.jobs import compare, frontier, min_time, simulate
 from slewopt.jobs.checks import (
     check_elements,
     check_positive,
@@ -59,8 +59,8 @@ from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.sweep.errors import SweepSpecError
 
 __all__ = ["JOBS", "OPTIONS", "PAPER_GAINS", "JobResult", "check_options", "draw_factors",
-           "job_compare", "job_mintime", "job_modes", "job_simulate", "job_validate",
-           "noise_seed", "unit_suffix"]
+           "job_compare", "job_frontier", "job_mintime", "job_modes", "job_simulate",
+           "job_validate", "noise_seed", "unit_suffix"]
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,7 @@ class JobResult:
 
 @dataclass(frozen=True)
 class _Opt:
-    """One option: its kind (int, float, str, bool, gains), default and rule."""
+    """One option: its kind (int, float, floats, str, bool, gains), default and rule."""
 
     kind: str
     default: Any
@@ -114,6 +114,8 @@ OPTIONS: dict[str, dict[str, _Opt]] = {
                 "transcription": _Opt("str", "trapezoidal", choices=tuple(sorted(TRANSCRIPTIONS))),
                 "mesh": _Opt("int", None, ">=1", nullable=True),
                 "rate_limit": _Opt("float", None, ">0", nullable=True)},
+    "frontier": {"modes": _modes(">=0"), "elements": _elements(DEFAULT_ELEMENTS),
+                 "rates": _Opt("floats", None, ">0", nullable=True)},
     "compare": {"modes": _modes(), "elements": _elements(DEFAULT_ELEMENTS), "model": _MODEL,
                 "alpha": _Opt("float", None, "alpha", nullable=True),
                 "mintime_modes": _Opt("int", 2, ">=-1")},
@@ -170,6 +172,12 @@ def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
             ok, what = isinstance(v, bool), "true or false"
         elif opt.kind == "str":
             ok, what = isinstance(v, str) and v in opt.choices, f"one of {', '.join(opt.choices)}"
+        elif opt.kind == "floats":
+            ok = (isinstance(v, list) and len(v) > 0 and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                and x > 0 for x in v))
+            what = "a non-empty list of finite numbers > 0"
+            v = [float(x) for x in v] if ok else v
         else:  # gains
             ok = (isinstance(v, list) and len(v) == 3 and all(
                 isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
@@ -426,4 +434,26 @@ def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int], *,
     return JobResult("ok", cols, rows=len(index), histories=saved)
 
 
-JOBS = ("modes", "mintime", "compare", "simulate", "validate")
+def job_frontier(problem: Problem, opts: dict) -> JobResult:
+    """``slewopt.frontier`` (``slewopt frontier``): the certified minimum time at each
+    torque-rate limit, one row per rate (status ``uncertified`` if a rate's answer misses its
+    certificate, with its reasons)."""
+    res = frontier(problem, modes=opts["modes"], elements=opts["elements"],
+                   rates=opts["rates"])
+    d = res.data
+    pts = d["points"]
+    rate_col = f"rate_{unit_suffix(d['rate_unit'])}"
+    cols: dict[str, list] = {
+        rate_col: [p["rate"] for p in pts], "tf_s": [p["tf"] for p in pts],
+        "tf_rigid_s": [p["tf_rigid"] for p in pts],
+        "tf_excess_pct": [100 * (p["tf"] / d["tf_bang_bang"] - 1) for p in pts],
+        "certified": [bool(p["certified"]) for p in pts], "method": [p["method"] for p in pts],
+        "n_holds": [p["n_holds"] for p in pts], "n_switches": [p["n_switches"] for p in pts],
+        "relative_gap": [_none_nan(p["relative_gap"]) for p in pts],
+        "terminal_error": [_none_nan(p["terminal_error"]) for p in pts]}
+    reasons = [f"rate {p['rate']:.6g}: {r}" for p in pts for r in p["reasons"]]
+    ok = all(p["certified"] for p in pts)
+    return JobResult("ok" if ok else "uncertified", cols, "; ".join(reasons), rows=len(pts))
+
+
+JOBS = ("modes", "mintime", "frontier", "compare", "simulate", "validate")

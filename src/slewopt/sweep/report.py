@@ -23,6 +23,7 @@ QUANTILES = (0.5, 0.95, 0.99, 0.999)
 #: Column-name prefixes of the main metrics of each job (tables and plots).
 _MAIN = {"modes": ("f1_hz", "f2_hz", "f3_hz"),
          "mintime": ("tf_s", "tf_excess_pct", "n_switches", "f1_hz"),
+         "frontier": ("rate", "tf_s", "tf_excess_pct", "n_holds"),
          "compare": ("tf_s", "residual_energy", "peak_root_moment"),
          "simulate": ("overshoot", "settling_time_s", "residual_energy"),
          "validate": ("overshoot", "settling_time_s", "abs_residual_angle",
