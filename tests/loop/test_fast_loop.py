@@ -206,3 +206,23 @@ def test_plants_whose_series_would_not_converge_use_the_reference_locator(monkey
                         disturbance_sigma=0.3)
     h = simulate_loop([sticky, sticky], ref, g, sticky.modal.rest_state(0.0), coarse)
     assert 0 < len(calls) <= h.events  # a call locates every phase change of its substep
+
+
+def test_per_member_plants_fly_the_shared_plants_run():
+    """The two product paths (one shared plant; one plant per member) give the same run to
+    rounding, with impulses cutting periods into segments and bearing events in them."""
+    plant = flexible_plant()
+    gains = np.array([[4.0, 6.0, 0.0], [9.0, 3.0, 0.0]])
+    cfg = LoopConfig(sample_rate=40.0, substeps=7, duration=3.0, u_max=1.5,
+                     impulses=((0.31, 0.05), (1.234, -0.08), (2.0, 0.02)),
+                     disturbance_sigma=0.05, common_noise=True)
+    x0 = plant.modal.rest_state(0.0)
+    a = simulate_loop(plant, fixed_point_reference(0.5), gains, x0, cfg)
+    b = simulate_loop([plant, plant], fixed_point_reference(0.5), gains, x0, cfg)
+    assert a.events == b.events > 20 and np.array_equal(a.stuck, b.stuck)
+    for name in ("theta", "rate", "torque"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-13)
+    for name, y in a.outputs.items():
+        np.testing.assert_allclose(b.outputs[name], y, rtol=0, atol=1e-13 * np.abs(y).max())
+        assert b.peaks[name] == pytest.approx(a.peaks[name], rel=1e-12)
+    np.testing.assert_allclose(b.x_final, a.x_final, rtol=0, atol=1e-13)

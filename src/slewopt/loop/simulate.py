@@ -7,12 +7,13 @@ the bearing (stick, break-away, reversal) are detected at every substep and loca
 precision on the exact solution, so the simulation is event-accurate. Many gain sets (or plants)
 run at once, along the leading axis of every array.
 
-A control period is processed as a block. Every member's states after each of its substeps come
-from one product with the powers of the substep transition of its phase
-(:class:`~slewopt.loop.plant.BatchSteps`), and the block is measured at once (angle, rate,
-holding torque, every output). Members whose guard changed sign at some substep are taken back to
-the first such substep, their phase changes located there, and the rest of their period
-propagated again in the new phase.
+A control period is processed as a block. What the loop measures after each substep (hub rate,
+holding-torque row, angle, every output) comes straight from the period's start state in one
+product with the measured rows times the powers of the substep transition of each member's phase
+(from :class:`~slewopt.loop.plant.BatchSteps`), and the end state in another; the states of every
+substep are formed only for the members whose guard changed sign at some substep: those are
+taken back to the first such substep, their phase changes located there, the rest of their
+period propagated again in the new phase, and their substeps measured again.
 
 A phase change is located by scanning its substep in ``N_SCAN`` exact pieces (precomputed
 transitions) and, inside the first piece whose end has the guard's sign changed, by safeguarded
@@ -268,7 +269,7 @@ def simulate_loop(
         lim = c1 if c1.ndim == 0 else c1[idx]
         mode[idx] = np.where(np.abs(lam) <= lim, 0.0, -np.sign(lam))
 
-    # transitions over 1 .. m substeps of each phase: one product gives a period's states
+    # transitions over 1 .. m substeps of each phase (the measured rows of a period below)
     bs = pb.steps(m_sub, events=friction)
     q_of = pb.plant_index if not shared else np.zeros(P, dtype=np.intp)
     c1_m = np.broadcast_to(c1, (P,))
@@ -333,14 +334,10 @@ def simulate_loop(
             SL_cur[chg] = SL[st, q_of[chg]]
             cur_stuck[chg] = st == 1
 
-    def measure(s: int, e: int, rows: np.ndarray | None = None) -> None:
-        """``Yb`` of substeps ``s .. e - 1`` from ``Xb`` (of every member, or of ``rows``)."""
+    def measure(s: int, e: int, rows: np.ndarray) -> None:
+        """``Yb`` of substeps ``s .. e - 1`` of members ``rows`` from their states ``Xb``."""
         if shared:
-            X = Xb[:, s:e] if rows is None else Xb[rows, s:e]
-            Yb[slice(None) if rows is None else rows, s:e] = (
-                X.reshape(-1, n) @ CT).reshape(X.shape[0], e - s, n_y)
-        elif rows is None:
-            np.matmul(Xb[:, s:e], CT, out=Yb[:, s:e])
+            Yb[rows, s:e] = (Xb[rows, s:e].reshape(-1, n) @ CT).reshape(rows.size, e - s, n_y)
         else:
             Yb[rows, s:e] = np.matmul(Xb[rows, s:e], CT[rows])
     Mb = np.ones((P, m_sub))  # phases after each substep (all "+1" without friction)
