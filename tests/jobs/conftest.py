@@ -42,4 +42,6 @@ def results(tm):
                        ["compare", TWO_MASS, "--modes", "1", "--mintime-modes", "-1"]),
         "surfaces": (slewopt.surfaces(TWO_MASS, grid=4, modes=1),
                      ["surfaces", TWO_MASS, "--grid", "4", "--modes", "1"]),
+        "frontier": (slewopt.frontier(TWO_MASS, modes=1, rates=[2.0, 5.0]),
+                     ["frontier", TWO_MASS, "--modes", "1", "--rates", "2,5"]),
     }

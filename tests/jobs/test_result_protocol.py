@@ -12,7 +12,7 @@ from slewopt.cli.main import main
 from slewopt.results import JobResult
 
 KINDS = ["simulation", "tuning", "validation", "min_time", "min_time_rate_limited",
-         "min_time_robust", "comparison", "surfaces"]
+         "min_time_robust", "comparison", "surfaces", "frontier"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -25,8 +25,9 @@ def test_every_result_follows_the_protocol(kind, results, tmp_path, capsys):
     assert res.units == d["units"]
     text = res.summary()
     assert text.startswith(d["problem"])
-    if kind in ("simulation", "surfaces"):  # the command prints the same text (the others:
-        assert main([str(a) for a in argv]) == 0  # test_front_door, without wall times)
+    # the command prints the same text (the others: test_front_door, without wall times)
+    if kind in ("simulation", "surfaces", "frontier"):
+        assert main([str(a) for a in argv]) == 0
         assert capsys.readouterr().out.rstrip("\n") == text
     # save + load: same numbers, same text, same arrays; files written whole
     paths = res.save(tmp_path / "run")
