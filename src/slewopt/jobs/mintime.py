@@ -119,9 +119,10 @@ minutes (1e4 on the paper's structure); 1e20 overflowed. Leave the limit out for
 minimum time."""
 
 
-def check_rate_limit(problem: Problem, rate: float, given: float | None) -> None:
-    """Refuse a torque-rate limit [SI] outside :data:`RATE_RANGE` (``given``: the flag's
-    value as typed, else the file's ``maneuver.torque_rate_limit``)."""
+def check_rate_limit(problem: Problem, rate: float, given: float | None,
+                     flag: str = "--rate-limit") -> None:
+    """Refuse a torque-rate limit [SI] outside :data:`RATE_RANGE` (``given``: the value of
+    ``flag`` as typed, else the file's ``maneuver.torque_rate_limit``)."""
     m = problem.maneuver
     tr = 2.0 * math.sqrt(problem.structure.total_inertia * abs(m.angle) / m.torque_limit)
     unit = f"{problem.units.torque}/s"
@@ -129,7 +130,7 @@ def check_rate_limit(problem: Problem, rate: float, given: float | None) -> None
     lo, hi = (f * m.torque_limit / tr * per for f in RATE_RANGE)
     if not lo <= rate * per <= hi:
         field = "torque" if readout(problem).rotation else "force"
-        name = "--rate-limit" if given is not None else f"maneuver.{field}_rate_limit"
+        name = flag if given is not None else f"maneuver.{field}_rate_limit"
         shown = f"{given:g}" if given is not None else f"{rate * per:g}"
         raise ValueError(f"{name} = {shown} {unit}: must be in [{lo:.3g}, {hi:.3g}] {unit} "
                          f"({RATE_RANGE[0]:g} to {RATE_RANGE[1]:g} times u_max / rigid time; "
