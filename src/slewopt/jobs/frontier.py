@@ -11,6 +11,8 @@ from collections.abc import Callable, Sequence
 
 from slewopt.jobs.checks import check_elements, fit_modes
 from slewopt.jobs.inputs import as_problem
+from slewopt.jobs.mintime import check_rate_limit
+from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.ocp.frontier import plot_frontier, shaped_family, solve_frontier
 from slewopt.ocp.ratelimit import RateLimitedResult
@@ -135,6 +137,11 @@ def frontier(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     per = to_display(1.0, unit)  # SI torque -> problem unit
     given = parse_rates(rates, unit)
     modal = truncate(build_model(prob, elements), modes)
+    trouble = time_scales(modal, m.angle, m.torque_limit).problem()
+    if trouble:
+        raise ValueError(trouble)
+    for x in given or ():
+        check_rate_limit(prob, x / per, x, flag="--rates")
     inertia = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
     if given is None:
         fam = shaped_family(m.angle, m.torque_limit, inertia, DEFAULT_ALPHAS)

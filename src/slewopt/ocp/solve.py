@@ -25,6 +25,7 @@ are reported uncertified (their accuracy is the transcription's).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -47,6 +48,7 @@ from slewopt.ocp.nlp import Transcription
 from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
+from slewopt.progress import bar
 
 __all__ = ["TRANSCRIPTIONS", "modal_continuation", "solve_min_time", "switching_structure"]
 
@@ -138,6 +140,7 @@ def modal_continuation(
     bang = BangBang(u_max, 1 if angle > 0 else -1, (tf / 2,), tf)
     lam, _, _ = costate_from_switches(A_all[np.ix_(idx, idx)], b_all[idx], xf_all[idx], bang)
     out = [(bang, lam, None)]
+    steps = bar(progress, k_all - 1, "modes continuation", unit="mode")
     for k in range(2, k_all + 1):
         idx = _modal_indices(k_all, k)
         A, b, x0, xf = A_all[np.ix_(idx, idx)], b_all[idx], x0_all[idx], xf_all[idx]
@@ -146,10 +149,13 @@ def modal_continuation(
         try:
             bang, lam, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf)
         except CostateShootingError as exc:
+            steps.close()
             raise CostateShootingError(f"{k - 1} flexible modes: {exc}") from None
+        steps.update()
         say(f"costate continuation: {k - 1} flexible modes, tf = {bang.tf:.12f} s, "
             f"{bang.n_switches} switches ({info.inner_iterations} Newton steps)")
         out.append((bang, lam, info))
+    steps.close()
     return out
 
 
@@ -272,7 +278,19 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
     n_int = mesh or _default_mesh(modal, tf_rigid)
     say(f"collocation: {type(transcription).__name__}, {n_int} intervals, "
         f"{modal.n_modes - 1} flexible modes")
-    col = transcription.transcribe(ocp, n_int)
+    try:
+        col = transcription.transcribe(ocp, n_int)
+    except OCPSolveError as exc:
+        if rate_limit is not None or path_bounds or math.isfinite(tf_max):
+            raise
+        # Free tf and |u| <= u_max only: a stable plant (modes undamped or damped) reaches
+        # every rest state given time, so a failed collocation is the solver's failure.
+        text = str(exc).replace("; the problem appears infeasible", "")
+        before = f"; before it: {'; '.join(tried)}" if tried else ""
+        raise OCPSolveError(f"{text} (the slew exists: with tf free a stable plant "
+                            f"reaches every rest state given time, so this is a solver failure, "
+                            f"not infeasibility){before}", status=exc.status, group=exc.group,
+                            violations=exc.violations) from None
     t_col = time.perf_counter() - t_start
     say(f"collocation: tf = {col.tf:.9f} s ({col.stats.status}, "
         f"{col.stats.iterations} iterations, {t_col:.2f} s)")
