@@ -1,8 +1,8 @@
 """Minimum time and switch count of the default problem for 1..10 flexible modes, FE and exact.
 
-Run: ``PYTHONPATH=src python bench/mintime_modes.py [PROBLEM] [--max-modes N]``. Each row is one
-``solve_min_time`` call (what ``slewopt mintime --modes N --model KIND`` runs), with its own
-costate continuation and certificate.
+Run: ``PYTHONPATH=src python bench/mintime_modes.py [PROBLEM] [--max-modes N | --modes 1,2,3]``.
+Each row is one ``solve_min_time`` call (what ``slewopt mintime --modes N --model KIND`` runs),
+with its own costate continuation and certificate.
 """
 
 from __future__ import annotations
@@ -18,12 +18,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("problem", nargs="?", default="problems/tamu1991.toml")
     ap.add_argument("--max-modes", type=int, default=10)
+    ap.add_argument("--modes", default=None,
+                    help="comma-separated mode counts (default 1..--max-modes)")
     args = ap.parse_args()
+    counts = ([int(k) for k in args.modes.split(",")] if args.modes
+              else range(1, args.max_modes + 1))
     p = load_problem(args.problem)
     m = p.maneuver
     print(f"{'N':>2}  {'model':>5}  {'tf [s]':>16}  {'switches':>8}  {'certified':>9}  "
           f"{'argument':>10}  {'solve [s]':>9}")
-    for n in range(1, args.max_modes + 1):
+    for n in counts:
         for kind in ("fe", "exact"):
             res = solve_min_time(modal_model(p, n, kind), m.start, m.angle, m.torque_limit)
             arg = res.certificate.argument if res.certificate is not None else "-"

@@ -23,6 +23,7 @@ from slewopt.ocp.extremal import (
     switching_function,
     switching_zeros,
 )
+from slewopt.ocp.modalflow import modal_structure
 
 __all__ = ["Certificate", "certify"]
 
@@ -101,27 +102,6 @@ class Certificate:
     argument: str = "Pontryagin"
     integrator: str = "DOP853"
     sigma_zeros: NDArray[np.float64] = field(default_factory=lambda: np.empty(0), repr=False)
-
-
-def modal_structure(A: NDArray[np.float64]) -> tuple[NDArray[np.float64],
-                                                     NDArray[np.float64]] | None:
-    """``(omega, zeta)`` if ``A = [[0, I], [-diag(omega^2), -diag(2 zeta omega)]]`` (a modal
-    model, rigid modes allowed), else ``None``."""
-    n = A.shape[0]
-    if n % 2:
-        return None
-    k = n // 2
-    Kd, Dd = -A[k:, :k], -A[k:, k:]
-    if (np.any(A[:k, :k]) or not np.array_equal(A[:k, k:], np.eye(k))
-            or np.any(Kd - np.diag(np.diag(Kd))) or np.any(Dd - np.diag(np.diag(Dd)))
-            or np.any(np.diag(Kd) < 0)):
-        return None
-    omega = np.sqrt(np.diag(Kd))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        zeta = np.where(omega > 0, np.diag(Dd) / (2 * omega), 0.0)
-    if np.any((omega == 0) & (np.diag(Dd) != 0)) or np.any(zeta >= 1) or np.any(zeta < 0):
-        return None
-    return omega, zeta
 
 
 def _modal_arc(omega, zeta, beta, q, p, u, s):

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import threadpool_limits
 
 from slewopt.ocp.bangbang import BangBang, arc_maps, as_system, final_state, terminal_error
+from slewopt.ocp.modalflow import ModalFlow
 
 __all__ = [
     "CostateShootingError",
@@ -136,9 +137,15 @@ def _hermite_roots(t, s, ds):
 
     Each interval's cubic is split at its interior extrema into monotone pieces, so a pair of
     zeros closer than the spacing (sigma dipping through zero between two samples) is found.
+    Only intervals whose cubic can come near zero are examined: on ``[0, 1]`` it stays within
+    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``.
     """
     h = t[1] - t[0]
+    tol = 1e-3 * float(np.max(np.abs(s)))
     s0, s1, d0, d1 = s[:-1], s[1:], h * ds[:-1], h * ds[1:]
+    reach = 5 * np.abs(s1 - s0) + 4 * np.abs(d0) + 2 * np.abs(d1) + tol
+    sub = np.flatnonzero(np.abs(s0) <= reach)
+    t0, s0, s1, d0, d1 = t[:-1][sub], s0[sub], s1[sub], d0[sub], d1[sub]
     a1, a2, a3 = d0, -3 * s0 - 2 * d0 + 3 * s1 - d1, 2 * s0 + d0 - 2 * s1 + d1
     disc = a2**2 - 3 * a3 * a1
     ok = disc >= 0
@@ -162,18 +169,17 @@ def _hermite_roots(t, s, ds):
         if np.any(br):
             k = np.flatnonzero(br)
             x = _cubic_root(cc[:, k], lo[k], hi[k])
-            roots.append(t[idx[k]] + h * x)
+            roots.append(t0[idx[k]] + h * x)
     found = np.sort(np.concatenate(roots)) if roots else np.empty(0)
     # extrema that come close to zero without crossing it in the interpolant: the cubic's
     # error (about (h omega)^4 / 384 of sigma) could hide a crossing; they are checked on the
     # exact sigma by the caller
     near = []
-    tol = 1e-3 * float(np.max(np.abs(s)))
     for e in (ea, eb):
         inside = e < 1
         pe = _cubic_eval(c, np.where(inside, e, 0.0))
         sel = inside & (np.abs(pe) <= tol) & (pe * s0 > 0)
-        near.append(t[:-1][sel] + h * e[sel])
+        near.append(t0[sel] + h * e[sel])
     return found, np.concatenate(near)
 
 
@@ -333,9 +339,12 @@ class _Point:
         return float(self.lam @ (self.free - self.x_tf))
 
 
-def _evaluate(A, b, x0, u_max, lam, tf, m) -> _Point:
+def _evaluate(A, b, x0, u_max, lam, tf, m, flow: ModalFlow | None = None) -> _Point:
     first, z, sl = switching_zeros(A, b, lam, tf, m)
     bang = BangBang(u_max, first, tuple(z), tf)
+    if flow is not None:  # modal plant: closed form, vectorized over switches and modes
+        x_tf, free, v0, V = flow.bang_bang(x0, bang)
+        return _Point(lam, tf, bang, x_tf, free, v0, V, sl)
     maps = arc_maps(A, b, bang)
     x_tf = final_state(x0, maps)
     n = b.size
@@ -385,10 +394,15 @@ class ExtremalInfo:
         return self.inner_iterations
 
 
-def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
+def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=0.0,
+                    patience=3, flow=None):
     """``S(tf) = min { u_max int |sigma_lambda| : lambda^T d = -1 }``, ``d = x_f - expm(A tf) x0``:
     the largest fraction of the transfer reachable in ``tf`` (convex duality), by damped,
-    regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane."""
+    regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane.
+
+    Stops when the scaled gradient reaches ``tol``, or at the round-off floor: once it is below
+    ``floor`` and ``patience`` accepted steps have not halved its best value (near-degenerate
+    switch pairs put the floor well above ``tol``; iterating on only redraws round-off)."""
     Einv = scipy.linalg.expm(A * tf)
     d = xf - Einv @ x0
     ds = d * R  # constraint in mu: mu^T (R d) = -1
@@ -396,9 +410,11 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
     mu_p = -ds / (ds @ ds)
     mu = lam / R
     mu = mu_p + Z @ (Z.T @ mu) if abs(mu @ ds) < 1e-300 else mu / -(mu @ ds)
-    pt = _evaluate(A, b, x0, u_max, R * mu, tf, m)
+    pt = _evaluate(A, b, x0, u_max, R * mu, tf, m, flow)
     reg = 1e-10
     its = 0
+    best_g = np.inf
+    stale = 0
 
     def gnorm(p: _Point) -> float:
         return float(np.max(np.abs(Z.T @ (R * (p.free - p.x_tf)))))
@@ -408,8 +424,15 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
         H = Z.T @ (R[:, None] * _hessian(pt) * R[None, :]) @ Z
         f0 = pt.value
         scale_h = max(float(np.max(np.abs(np.diag(H)), initial=0.0)), 1e-300)
-        if float(np.max(np.abs(g))) <= tol:  # scaled like the terminal residual
+        g_max = float(np.max(np.abs(g)))
+        if g_max <= tol:  # scaled like the terminal residual
             break
+        if g_max < 0.5 * best_g:
+            best_g, stale = g_max, 0
+        else:
+            stale += 1
+        if best_g <= floor and stale >= patience:
+            break  # round-off floor
         accepted = False
         while reg < 1e12:
             # Levenberg-Marquardt with a gradient-proportional floor (Yamashita-Fukushima):
@@ -421,7 +444,7 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
             while alpha > 1e-4:
                 mu_new = mu + alpha * (Z @ step)
                 try:
-                    cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m)
+                    cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m, flow)
                 except ValueError:
                     cand = None
                 # Armijo on the convex objective; at its round-off level (a decrease of
@@ -509,6 +532,7 @@ def extremal_min_time(
     tf = float(tf_guess)
     m = grid_points(A, tf, per_period)
     R = _row_scale(A, b, tf, u_max, m)
+    flow = ModalFlow.of(A, b)  # a modal plant's arcs in closed form (else one expm per arc)
     lam = np.asarray(lam_guess, float)
     history = []
     inner = 0
@@ -516,7 +540,7 @@ def extremal_min_time(
     rn = best_rn = np.inf
     for _ in range(max_outer):
         pt, its = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
-                                  max_iter=max_inner)
+                                  max_iter=max_inner, floor=0.1 * accept_tol, flow=flow)
         inner += its
         lam = pt.lam
         S = pt.value
@@ -532,7 +556,10 @@ def extremal_min_time(
         dS = u_max * abs(float(lam @ pt.v0))
         if not dS > 0:
             break
-        tf = tf + (1.0 - S) / dS
+        dtf = (1.0 - S) / dS
+        if rn <= accept_tol and abs(dtf) <= 8 * np.finfo(float).eps * tf:
+            break  # tf at round-off and the costate at its floor: nothing left to gain
+        tf = tf + dtf
     converged = rn <= accept_tol
     bang = pt.bang
     term = terminal_error(pt.x_tf, x0, xf, bang.tf)

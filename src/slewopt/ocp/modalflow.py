@@ -1,0 +1,161 @@
+"""Closed-form flows of a modal plant: each mode a 2 x 2 block, no matrix exponential.
+
+A modal plant ``x = (q, p)``, ``q' = p``, ``p' = -omega^2 q - 2 zeta omega p + beta u`` (rigid
+modes ``omega = 0`` allowed, ``0 <= zeta < 1``) has, per mode, the transition matrix
+
+``Phi(tau) = e^(-zeta omega tau) [[c + zeta omega s / w_d, s / w_d],
+[-omega^2 s / w_d, c - zeta omega s / w_d]]``, ``c, s = cos, sin(w_d tau)``,
+``w_d = omega sqrt(1 - zeta^2)`` (``[[1, tau], [0, 1]]`` for a rigid mode), so everything the
+costate search needs from a bang-bang control is a sum over its switches, vectorized over
+switches and modes at once:
+
+* the impulse response ``v(tau) = expm(A tau) b = beta (Phi_12, Phi_22)``;
+* the step response ``F(tau) = int_0^tau v = beta ((1 - Phi_11) / omega^2, Phi_12)``
+  (``beta (tau^2 / 2, tau)`` for a rigid mode), written without cancellation for small ``tau``;
+* the terminal state ``x(tf) = Phi(tf) x0 + u_0 F(tf) + sum_i (u_i - u_(i-1)) F(tf - t_i)``.
+
+This is a second, independent route to what :func:`slewopt.ocp.bangbang.propagate` computes
+from the augmented matrix exponential of each arc (tested against it); the certificate's own
+closed-form propagation (:func:`slewopt.ocp.certificate.certify`) steps arc by arc instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slewopt.ocp.bangbang import BangBang
+
+__all__ = ["ModalFlow", "modal_structure"]
+
+Array = NDArray[np.float64]
+
+
+def modal_structure(A: Array) -> tuple[Array, Array] | None:
+    """``(omega, zeta)`` if ``A = [[0, I], [-diag(omega^2), -diag(2 zeta omega)]]`` (a modal
+    model, rigid modes allowed, ``0 <= zeta < 1``), else ``None``."""
+    A = np.asarray(A, float)
+    n = A.shape[0]
+    if n % 2 or A.shape != (n, n):
+        return None
+    k = n // 2
+    Kd, Dd = -A[k:, :k], -A[k:, k:]
+    if (np.any(A[:k, :k]) or not np.array_equal(A[:k, k:], np.eye(k))
+            or np.any(Kd - np.diag(np.diag(Kd))) or np.any(Dd - np.diag(np.diag(Dd)))
+            or np.any(np.diag(Kd) < 0)):
+        return None
+    omega = np.sqrt(np.diag(Kd))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(omega > 0, np.diag(Dd) / (2 * omega), 0.0)
+    if np.any((omega == 0) & (np.diag(Dd) != 0)) or np.any(zeta >= 1) or np.any(zeta < 0):
+        return None
+    return omega, zeta
+
+
+@dataclass(frozen=True, eq=False)
+class ModalFlow:
+    """Closed-form responses of a modal plant (see the module's description).
+
+    Attributes
+    ----------
+    omega, zeta, beta : ndarray, shape (k,)
+        Natural frequencies [rad/s] (0 for rigid modes), damping ratios and the input's
+        modal participations (``b = (0, beta)``).
+    """
+
+    omega: Array
+    zeta: Array
+    beta: Array
+
+    @classmethod
+    def of(cls, A: ArrayLike, b: ArrayLike) -> ModalFlow | None:
+        """The flow of ``x' = A x + b u`` if ``A`` is modal and ``b`` acts on the velocity rows
+        only, else ``None``."""
+        A = np.asarray(A, float)
+        b = np.asarray(b, float).reshape(-1)
+        found = modal_structure(A)
+        if found is None or b.size != A.shape[0]:
+            return None
+        k = b.size // 2
+        if np.any(b[:k]):
+            return None
+        return cls(found[0], found[1], b[k:].copy())
+
+    @property
+    def n_modes(self) -> int:
+        """Number of modes ``k`` (the state has ``2 k`` entries)."""
+        return self.omega.size
+
+    def _parts(self, tau: Array):
+        """``exp(-zeta omega tau)``, ``cos``, ``sin(w_d tau) / w_d`` and the helpers, shape
+        ``(tau.size, k)``."""
+        tau = np.asarray(tau, float).reshape(-1, 1)
+        w = self.omega
+        rigid = w == 0
+        wd = np.where(rigid, 1.0, w * np.sqrt(1.0 - self.zeta**2))
+        a = self.zeta * w  # decay rate
+        arg = wd * tau
+        e = np.exp(-a * tau)
+        c, s = np.cos(arg), np.sin(arg)
+        return tau, rigid, w, wd, a, arg, e, c, s
+
+    def transition(self, tau: ArrayLike) -> tuple[Array, Array, Array, Array]:
+        """Entries ``Phi_11, Phi_12, Phi_21, Phi_22`` of each mode's transition matrix,
+        shape ``(len(tau), k)``."""
+        tau, rigid, w, wd, a, _, e, c, s = self._parts(tau)
+        sd = s / wd
+        f11 = np.where(rigid, 1.0, e * (c + a * sd))
+        f12 = np.where(rigid, tau, e * sd)
+        f21 = np.where(rigid, 0.0, -e * w**2 * sd)
+        f22 = np.where(rigid, 1.0, e * (c - a * sd))
+        return f11, f12, f21, f22
+
+    def impulse(self, tau: ArrayLike) -> Array:
+        """``expm(A tau) b`` for each ``tau``, shape ``(len(tau), 2 k)``."""
+        _, f12, _, f22 = self.transition(tau)
+        return np.hstack([self.beta * f12, self.beta * f22])
+
+    def step(self, tau: ArrayLike) -> Array:
+        """``int_0^tau expm(A s) b ds`` for each ``tau``, shape ``(len(tau), 2 k)``."""
+        tau, rigid, w, wd, a, arg, e, _, s = self._parts(tau)
+        sd = s / wd
+        # 1 - Phi_11 = (1 - e) + 2 e sin^2(arg / 2) - a e s / w_d, each term without cancellation
+        one_minus = -np.expm1(-a * tau) + 2 * e * np.sin(0.5 * arg) ** 2 - a * e * sd
+        w2 = np.where(rigid, 1.0, w**2)
+        q = np.where(rigid, 0.5 * tau**2, one_minus / w2)
+        p = np.where(rigid, tau, e * sd)
+        return np.hstack([self.beta * q, self.beta * p])
+
+    def free(self, x0: ArrayLike, tau: float) -> Array:
+        """``expm(A tau) x0``, shape ``(2 k,)``."""
+        x0 = np.asarray(x0, float)
+        k = self.n_modes
+        f11, f12, f21, f22 = (f[0] for f in self.transition([tau]))
+        q, p = x0[:k], x0[k:]
+        return np.concatenate([f11 * q + f12 * p, f21 * q + f22 * p])
+
+    def bang_bang(self, x0: ArrayLike, bang: BangBang) -> tuple[Array, Array, Array, Array]:
+        """Everything the costate search needs from the bang-bang control ``bang``.
+
+        Returns
+        -------
+        x_tf : ndarray, shape (2 k,)
+            The terminal state.
+        free : ndarray, shape (2 k,)
+            ``expm(A tf) x0``.
+        v0 : ndarray, shape (2 k,)
+            ``expm(A tf) b``.
+        V : ndarray, shape (N, 2 k)
+            ``expm(A (tf - t_i)) b``, one row per switch.
+        """
+        tf = bang.tf
+        tau = tf - np.array([0.0, *bang.switch_times])
+        u = bang.arc_values
+        Vall = self.impulse(tau)
+        F = self.step(tau)
+        jumps = np.concatenate([[u[0]], np.diff(u)])
+        free = self.free(x0, tf)
+        x_tf = free + jumps @ F
+        return x_tf, free, Vall[0], Vall[1:]
