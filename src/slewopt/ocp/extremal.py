@@ -26,9 +26,12 @@ residuals read as relative switch-time errors, whatever the frequencies of the m
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import itertools
 import math
 from collections.abc import Callable
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,20 +48,38 @@ __all__ = [
     "costate_from_switches",
     "extremal_min_time",
     "grid_points",
+    "one_blas_thread",
     "single_threaded",
     "switching_function",
     "switching_zeros",
 ]
 
 
+_ONE_THREAD: ContextVar[bool] = ContextVar("slewopt_one_blas_thread", default=False)
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """BLAS limited to one thread inside the block (once: nested blocks cost nothing, where
+    each :func:`threadpoolctl.threadpool_limits` scans the loaded libraries, ~10 ms)."""
+    if _ONE_THREAD.get():
+        yield
+        return
+    token = _ONE_THREAD.set(True)
+    try:
+        with threadpool_limits(1):
+            yield
+    finally:
+        _ONE_THREAD.reset(token)
+
+
 def single_threaded(func):
-    """Run ``func`` with BLAS limited to one thread: its matrices are small, and threads on a
-    shared machine make each product orders of magnitude slower."""
-    import functools
+    """Run ``func`` with BLAS limited to one thread (:func:`one_blas_thread`): its matrices are
+    small, and threads on a shared machine make each product orders of magnitude slower."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        with threadpool_limits(1):
+        with one_blas_thread():
             return func(*args, **kwargs)
 
     return wrapper
@@ -76,21 +97,27 @@ def grid_points(A: NDArray[np.float64], tf: float, per_period: int = 32,
     return int(max(minimum, math.ceil(tf * rho / (2 * math.pi) * per_period)))
 
 
-def _sigma_grid(A, b, lam, tf, m):
-    """:func:`switching_function` with its factors: ``sigma(tau = (a q + i) h) = W[a] . G[i]``."""
+def _sigma_grid(A, b, lam, tf, m, flow=None):
+    """:func:`switching_function` with its factors: ``sigma(tau = (a q + i) h) = W[a] . G[i]``
+    (``W[a] = expm(A^T a q h) lam``, ``G[i] = expm(A i h) b``: in closed form for a modal
+    plant, else by repeated products of two matrix exponentials)."""
     h = tf / m
     q = max(1, math.isqrt(m + 1))
     na = -(-(m + 1) // q)
-    Eh = scipy.linalg.expm(A * h)
-    EqT = scipy.linalg.expm(A.T * (q * h))
-    G = np.empty((q, b.size))
-    G[0] = b
-    for i in range(1, q):
-        G[i] = Eh @ G[i - 1]
-    W = np.empty((na, b.size))
-    W[0] = lam
-    for a in range(1, na):
-        W[a] = EqT @ W[a - 1]
+    if flow is not None:
+        G = flow.impulse(h * np.arange(q))
+        W = flow.adjoint(lam, (q * h) * np.arange(na))
+    else:
+        Eh = scipy.linalg.expm(A * h)
+        EqT = scipy.linalg.expm(A.T * (q * h))
+        G = np.empty((q, b.size))
+        G[0] = b
+        for i in range(1, q):
+            G[i] = Eh @ G[i - 1]
+        W = np.empty((na, b.size))
+        W[0] = lam
+        for a in range(1, na):
+            W[a] = EqT @ W[a - 1]
     sig = (W @ G.T).reshape(-1)[: m + 1]
     dsig = -(W @ (G @ A.T).T).reshape(-1)[: m + 1]
     t = tf - h * np.arange(m + 1)
@@ -103,7 +130,8 @@ def switching_function(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
     """``sigma(t) = lam_f^T expm(A (tf - t)) b`` and ``sigma'(t)`` on ``m + 1`` uniform points.
 
     Two matrix exponentials and ``O(sqrt(m))`` products: with ``tau = tf - t = (a q + i) h``,
-    ``sigma = (expm(A^T q h)^a lam_f) . (expm(A h)^i b)``.
+    ``sigma = (expm(A^T q h)^a lam_f) . (expm(A h)^i b)`` (both factors in closed form for a
+    modal plant, :class:`~slewopt.ocp.modalflow.ModalFlow`).
 
     Returns
     -------
@@ -111,7 +139,7 @@ def switching_function(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         Ascending times on ``[0, tf]``, ``sigma`` and ``d sigma / dt`` there.
     """
     A, b = as_system(A, B)
-    return _sigma_grid(A, b, np.asarray(lam_f, float), float(tf), int(m))[:3]
+    return _sigma_grid(A, b, np.asarray(lam_f, float), float(tf), int(m), ModalFlow.of(A, b))[:3]
 
 
 def _cubic_eval(c, x):
@@ -119,17 +147,24 @@ def _cubic_eval(c, x):
 
 
 def _cubic_root(c, lo, hi):
-    """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` (vectorized
-    bisection, 44 halvings: 1e-13 of the spacing, before the polish on the exact sigma)."""
+    """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` where it is
+    monotone (vectorized: 20 halvings, then Newton kept inside the bracket: 1e-13 of the
+    spacing, before the polish on the exact sigma)."""
     flo = _cubic_eval(c, lo)
-    for _ in range(44):
+    for _ in range(20):
         mid = 0.5 * (lo + hi)
         fm = _cubic_eval(c, mid)
         left = flo * fm <= 0
         hi = np.where(left, mid, hi)
         lo = np.where(left, lo, mid)
         flo = np.where(left, flo, fm)
-    return 0.5 * (lo + hi)
+    x = 0.5 * (lo + hi)
+    for _ in range(3):
+        d = (3 * c[3] * x + 2 * c[2]) * x + c[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_new = x - _cubic_eval(c, x) / d
+        x = np.where(np.isfinite(x_new) & (x_new >= lo) & (x_new <= hi), x_new, x)
+    return x
 
 
 def _hermite_roots(t, s, ds):
@@ -224,12 +259,57 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         ``sigma'`` at each zero.
     """
     A, b = as_system(A, B)
-    lam = np.asarray(lam_f, float)
-    m = m or grid_points(A, tf)
-    t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, float(tf), m)
+    return _switching_zeros(A, b, np.asarray(lam_f, float), float(tf), m or grid_points(A, tf),
+                            ModalFlow.of(A, b))
+
+
+def _polish_modal(flow, A, lam, tf, h, raw, near):
+    """Newton on the exact sigma of a modal plant (closed form, no Taylor series): the
+    extrema near zero first (two more root guesses where one crosses), then every root."""
+    l1 = A.T @ lam
+    l2 = A.T @ l1
+
+    def sig(tt):  # sigma, d sigma / dt, d^2 sigma / dt^2
+        V = flow.impulse(tf - tt)
+        return V @ lam, -(V @ l1), V @ l2
+
+    if near.size:
+        s_grid = sig(tf - h * np.rint((tf - near) / h))[0]  # at the nearest grid point
+        x = near
+        for _ in range(8):  # Newton on sigma' = 0
+            _, d1, d2 = sig(x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                de = np.clip(np.where(d2 != 0, d1 / d2, 0.0), -h, h)
+            x = x - de
+            if not np.any(np.abs(de) > 4 * np.finfo(float).eps * tf):
+                break
+        f, _, d2 = sig(x)
+        cross = (f * s_grid < 0) & (f * d2 < 0)  # the extremum is across zero from the grid
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.sqrt(np.where(cross, -2 * f / d2, 0.0))
+        raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
+        raw = raw[(raw > 0) & (raw < tf)]
+    z = raw
+    done = 4 * np.finfo(float).eps * tf
+    for _ in range(8):
+        f, d1, _ = sig(z)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            de = np.clip(np.where(d1 != 0, f / d1, 0.0), -h, h)
+        z = z - de
+        if not np.any(np.abs(de) > done):
+            break  # quadratic convergence reached round-off: one step past it
+    return z, sig(z)[1]
+
+
+def _switching_zeros(A, b, lam, tf, m, flow):
+    """:func:`switching_zeros` with the plant checked and its modal flow (or ``None``) given."""
+    t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, tf, m, flow)
     raw, near = _hermite_roots(t, s, ds)
     raw = raw[(raw > 0) & (raw < tf)]
     near = near[(near > 0) & (near < tf)]
+    if flow is not None:
+        z, slopes = _polish_modal(flow, A, lam, tf, h, raw, near)
+        return _first_sign(t, s, tf, z, slopes)
     krylov_terms = 26
     if near.size:  # exact extremum of sigma there: two more root guesses where it crosses
         c, e, tj = _taylor(A, W, G, q, h, tf, m, near, krylov_terms)
@@ -266,7 +346,11 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         e = e - de
     pw = e[:, None] ** powers
     slopes = -np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
-    z = tj - e
+    return _first_sign(t, s, tf, tj - e, slopes)
+
+
+def _first_sign(t, s, tf, z, slopes):
+    """Sorted, deduplicated zeros in ``(0, tf)`` with their slopes, and the first arc's sign."""
     order = np.argsort(z)
     z, slopes = z[order], slopes[order]
     keep = (z > 0) & (z < tf)
@@ -340,7 +424,7 @@ class _Point:
 
 
 def _evaluate(A, b, x0, u_max, lam, tf, m, flow: ModalFlow | None = None) -> _Point:
-    first, z, sl = switching_zeros(A, b, lam, tf, m)
+    first, z, sl = _switching_zeros(A, b, lam, tf, m, flow)
     bang = BangBang(u_max, first, tuple(z), tf)
     if flow is not None:  # modal plant: closed form, vectorized over switches and modes
         x_tf, free, v0, V = flow.bang_bang(x0, bang)
@@ -395,14 +479,16 @@ class ExtremalInfo:
 
 
 def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=0.0,
-                    patience=3, flow=None):
+                    patience=3, stuck=10, flow=None):
     """``S(tf) = min { u_max int |sigma_lambda| : lambda^T d = -1 }``, ``d = x_f - expm(A tf) x0``:
     the largest fraction of the transfer reachable in ``tf`` (convex duality), by damped,
     regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane.
 
     Stops when the scaled gradient reaches ``tol``, or at the round-off floor: once it is below
     ``floor`` and ``patience`` accepted steps have not halved its best value (near-degenerate
-    switch pairs put the floor well above ``tol``; iterating on only redraws round-off)."""
+    switch pairs put the floor well above ``tol``; iterating on only redraws round-off), or
+    after ``stuck`` such steps at any level (the Newton model blind to a switch pair about to
+    be born: a restart from the next ``tf`` with a fresh damping gets past it sooner)."""
     Einv = scipy.linalg.expm(A * tf)
     d = xf - Einv @ x0
     ds = d * R  # constraint in mu: mu^T (R d) = -1
@@ -433,6 +519,9 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=
             stale += 1
         if best_g <= floor and stale >= patience:
             break  # round-off floor
+        if stale >= stuck:
+            break  # no progress (a switch pair the Newton model cannot see): the caller
+            # updates tf and restarts from here
         accepted = False
         while reg < 1e12:
             # Levenberg-Marquardt with a gradient-proportional floor (Yamashita-Fukushima):

@@ -128,6 +128,15 @@ class ModalFlow:
         p = np.where(rigid, tau, e * sd)
         return np.hstack([self.beta * q, self.beta * p])
 
+    def adjoint(self, lam: ArrayLike, tau: ArrayLike) -> Array:
+        """``expm(A^T tau) lam`` for each ``tau`` (the costate ``tau`` before its final value
+        ``lam``), shape ``(len(tau), 2 k)``."""
+        lam = np.asarray(lam, float)
+        k = self.n_modes
+        f11, f12, f21, f22 = self.transition(tau)
+        lq, lp = lam[:k], lam[k:]
+        return np.hstack([f11 * lq + f21 * lp, f12 * lq + f22 * lp])
+
     def free(self, x0: ArrayLike, tau: float) -> Array:
         """``expm(A tau) x0``, shape ``(2 k,)``."""
         x0 = np.asarray(x0, float)

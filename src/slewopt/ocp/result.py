@@ -14,12 +14,24 @@ from slewopt._io import atomic_write
 from slewopt.model.modal import ModalModel
 from slewopt.ocp.bangbang import BangBang
 from slewopt.ocp.certificate import Certificate
+from slewopt.ocp.modalflow import ModalFlow
 from slewopt.ocp.nlp import CollocationSolution
 from slewopt.ocp.switching import RefinementInfo
 from slewopt.references.profile import Profile, Segment
 from slewopt.references.response import open_loop_response
 
 __all__ = ["MinTimeProfile", "MinTimeResult", "model_kind"]
+
+
+def _costate_samples(modal: ModalModel, lam_f: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """``expm(A^T tau) lam_f`` for each ``tau`` (closed form for a modal plant)."""
+    A = np.asarray(modal.A)
+    flow = ModalFlow.of(A, np.asarray(modal.B[:, 0]))
+    if flow is not None:
+        return flow.adjoint(lam_f, tau)
+    import scipy.linalg
+
+    return np.stack([scipy.linalg.expm(A.T * s) @ lam_f for s in tau])
 
 
 def model_kind(modal: ModalModel) -> str:
@@ -156,10 +168,8 @@ class MinTimeResult:
         t = r.t[keep]
         lam = None
         if certificate is not None:
-            import scipy.linalg
-
-            lam = np.stack([scipy.linalg.expm(modal.A.T * (bang.tf - s)) @
-                            certificate.costate_final for s in t[:: max(1, t.size // 400)]])
+            lam = _costate_samples(modal, certificate.costate_final,
+                                   bang.tf - t[:: max(1, t.size // 400)])
         return cls(
             tf=float(bang.tf), tf_rigid=float(tf_rigid), switch_times=tuple(bang.switch_times),
             first_sign=int(bang.first_sign), u_max=float(u_max),

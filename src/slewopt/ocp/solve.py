@@ -30,7 +30,6 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
-from threadpoolctl import threadpool_limits
 
 from slewopt.model.modal import ModalModel
 from slewopt.ocp.bangbang import BangBang
@@ -40,6 +39,7 @@ from slewopt.ocp.extremal import (
     CostateShootingError,
     costate_from_switches,
     extremal_min_time,
+    one_blas_thread,
     single_threaded,
 )
 from slewopt.ocp.gridlp import lp_min_time
@@ -206,7 +206,7 @@ def solve_min_time(
     """
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"method = {method!r}: must be 'auto', 'costate' or 'collocation'")
-    with threadpool_limits(1):  # small dense matrices: threads only cost here
+    with one_blas_thread():  # small dense matrices: threads only cost here
         t_start = time.perf_counter()
         tried: list[str] = []
         bang_bang = rate_limit is None and not path_bounds
