@@ -281,7 +281,7 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
             with np.errstate(divide="ignore", invalid="ignore"):
                 de = np.clip(np.where(d2 != 0, d1 / d2, 0.0), -h, h)
             x = x - de
-            if not np.any(np.abs(de) > 4 * np.finfo(float).eps * tf):
+            if not np.any(np.abs(de) > 2e-14 * tf):
                 break
         f, _, d2 = sig(x)
         cross = (f * s_grid < 0) & (f * d2 < 0)  # the extremum is across zero from the grid
@@ -290,14 +290,14 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
         raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
         raw = raw[(raw > 0) & (raw < tf)]
     z = raw
-    done = 4 * np.finfo(float).eps * tf
+    done = 2e-14 * tf  # a switch-time error far below the costate search's floor
     for _ in range(8):
         f, d1, _ = sig(z)
         with np.errstate(divide="ignore", invalid="ignore"):
             de = np.clip(np.where(d1 != 0, f / d1, 0.0), -h, h)
         z = z - de
         if not np.any(np.abs(de) > done):
-            break  # quadratic convergence reached round-off: one step past it
+            break  # quadratic convergence: the last step is far below the floor
     return z, sig(z)[1]
 
 

@@ -21,7 +21,7 @@ closed-form propagation (:func:`slewopt.ocp.certificate.certify`) steps arc by a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,6 +68,21 @@ class ModalFlow:
     omega: Array
     zeta: Array
     beta: Array
+    # per-mode constants (rigid modes get w_d = 1 and are overwritten column-wise)
+    _rigid: NDArray[np.intp] = field(init=False, repr=False)
+    _wd: Array = field(init=False, repr=False)
+    _decay: Array = field(init=False, repr=False)
+    _w2: Array = field(init=False, repr=False)
+    _damped: bool = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        w = np.asarray(self.omega, float)
+        rigid = w == 0
+        object.__setattr__(self, "_rigid", np.flatnonzero(rigid))
+        object.__setattr__(self, "_wd", np.where(rigid, 1.0, w * np.sqrt(1.0 - self.zeta**2)))
+        object.__setattr__(self, "_decay", self.zeta * w)
+        object.__setattr__(self, "_w2", np.where(rigid, 1.0, w**2))
+        object.__setattr__(self, "_damped", bool(np.any(self._decay)))
 
     @classmethod
     def of(cls, A: ArrayLike, b: ArrayLike) -> ModalFlow | None:
@@ -88,44 +103,54 @@ class ModalFlow:
         """Number of modes ``k`` (the state has ``2 k`` entries)."""
         return self.omega.size
 
-    def _parts(self, tau: Array):
-        """``exp(-zeta omega tau)``, ``cos``, ``sin(w_d tau) / w_d`` and the helpers, shape
-        ``(tau.size, k)``."""
+    def _trig(self, tau: ArrayLike):
+        """``tau`` as a column, ``w_d tau``, ``exp(-zeta omega tau)`` (``None`` if undamped),
+        ``cos`` and ``sin(w_d tau) / w_d``, shape ``(len(tau), k)``."""
         tau = np.asarray(tau, float).reshape(-1, 1)
-        w = self.omega
-        rigid = w == 0
-        wd = np.where(rigid, 1.0, w * np.sqrt(1.0 - self.zeta**2))
-        a = self.zeta * w  # decay rate
-        arg = wd * tau
-        e = np.exp(-a * tau)
-        c, s = np.cos(arg), np.sin(arg)
-        return tau, rigid, w, wd, a, arg, e, c, s
+        arg = self._wd * tau
+        e = np.exp(-self._decay * tau) if self._damped else None
+        return tau, arg, e, np.cos(arg), np.sin(arg) / self._wd
 
     def transition(self, tau: ArrayLike) -> tuple[Array, Array, Array, Array]:
         """Entries ``Phi_11, Phi_12, Phi_21, Phi_22`` of each mode's transition matrix,
         shape ``(len(tau), k)``."""
-        tau, rigid, w, wd, a, _, e, c, s = self._parts(tau)
-        sd = s / wd
-        f11 = np.where(rigid, 1.0, e * (c + a * sd))
-        f12 = np.where(rigid, tau, e * sd)
-        f21 = np.where(rigid, 0.0, -e * w**2 * sd)
-        f22 = np.where(rigid, 1.0, e * (c - a * sd))
+        tau, _, e, c, sd = self._trig(tau)
+        if e is None:
+            f11, f12, f21, f22 = c, sd, -self._w2 * sd, c.copy()
+        else:
+            a_sd = self._decay * sd
+            f11, f12, f21, f22 = e * (c + a_sd), e * sd, -e * self._w2 * sd, e * (c - a_sd)
+        r = self._rigid
+        if r.size:
+            f11[:, r], f12[:, r], f21[:, r], f22[:, r] = 1.0, tau, 0.0, 1.0
         return f11, f12, f21, f22
 
     def impulse(self, tau: ArrayLike) -> Array:
         """``expm(A tau) b`` for each ``tau``, shape ``(len(tau), 2 k)``."""
-        _, f12, _, f22 = self.transition(tau)
+        tau, _, e, c, sd = self._trig(tau)
+        if e is None:
+            f12, f22 = sd, c
+        else:
+            f12, f22 = e * sd, e * (c - self._decay * sd)
+        r = self._rigid
+        if r.size:
+            f12[:, r], f22[:, r] = tau, 1.0
         return np.hstack([self.beta * f12, self.beta * f22])
 
     def step(self, tau: ArrayLike) -> Array:
         """``int_0^tau expm(A s) b ds`` for each ``tau``, shape ``(len(tau), 2 k)``."""
-        tau, rigid, w, wd, a, arg, e, _, s = self._parts(tau)
-        sd = s / wd
+        tau, arg, e, _, sd = self._trig(tau)
         # 1 - Phi_11 = (1 - e) + 2 e sin^2(arg / 2) - a e s / w_d, each term without cancellation
-        one_minus = -np.expm1(-a * tau) + 2 * e * np.sin(0.5 * arg) ** 2 - a * e * sd
-        w2 = np.where(rigid, 1.0, w**2)
-        q = np.where(rigid, 0.5 * tau**2, one_minus / w2)
-        p = np.where(rigid, tau, e * sd)
+        half = 2 * np.sin(0.5 * arg) ** 2
+        if e is None:
+            one_minus, p = half, sd
+        else:
+            one_minus = -np.expm1(-self._decay * tau) + e * half - self._decay * e * sd
+            p = e * sd
+        q = one_minus / self._w2
+        r = self._rigid
+        if r.size:
+            q[:, r], p[:, r] = 0.5 * tau**2, tau
         return np.hstack([self.beta * q, self.beta * p])
 
     def adjoint(self, lam: ArrayLike, tau: ArrayLike) -> Array:
