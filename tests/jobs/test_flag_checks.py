@@ -51,6 +51,9 @@ def two_mass():
     ({"gains": "inf,1,0"}, "--gains = inf,1,0: must be three finite numbers"),
     ({"impulse": ["inf,1"]}, "--impulse = inf,1: T must be a finite time >= 0 [s]"),
     ({"impulse": ["1,1e308"]}, "--impulse = 1,1e+308: T must be"),
+    ({"plant": "nonlinear", "model": "exact"},
+     "--model exact with --plant nonlinear: the nonlinear (large-slew) plant is built from the "
+     "finite elements"),
 ])
 def test_simulate_refuses_bad_numbers_naming_the_flag(tamu, kwargs, words):
     kw = {"law": "II", **kwargs}

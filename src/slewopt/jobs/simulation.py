@@ -246,6 +246,11 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     impulses = parse_impulses(impulse, u.torque)
     if plant == "nonlinear" and (impulses or no_friction or open_loop):
         raise ValueError("--open-loop, --no-friction and --impulse: with --plant linear only")
+    if plant == "nonlinear" and model != "fe":
+        raise ValueError(f"--model {model} with --plant nonlinear: the nonlinear (large-slew) "
+                         f"plant is built from the finite elements (its higher-order terms need "
+                         f"their shape functions); use --model fe (the default) or --plant "
+                         f"linear")
     if plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
 
