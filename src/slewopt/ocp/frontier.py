@@ -18,6 +18,7 @@ a family can lie above the frontier but never below the rigid-body rate-limited 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -127,6 +128,8 @@ def solve_frontier(
     Returns
     -------
     FrontierResult
+        A rate where no candidate is found is a point with ``tf = nan``, ``method = "failed"``
+        and the reason (never a guessed time); the other rates are solved as usual.
     """
     rates = [float(r) for r in rates]
     if not rates:
@@ -137,7 +140,17 @@ def solve_frontier(
     inertia = 1.0 / float(modal.Phi[:, 0] @ modal.model.slewed) ** 2
     points = []
     for r in rates:
-        res = solve_rate_limited(modal, start, angle, u_max, r, progress=progress)
+        t0 = time.perf_counter()
+        try:
+            res = solve_rate_limited(modal, start, angle, u_max, r, progress=progress)
+        except RuntimeError as exc:  # no candidate at this rate: say so, keep the others
+            tf_rigid = rigid_rate_limited_time(angle, u_max, r, inertia)
+            res = RateLimitedResult(
+                tf=math.nan, tf_rigid=tf_rigid, rate=r, u_max=float(u_max), arcs=(),
+                switch_times=(), certified=False, method="failed", lower_bound=tf_rigid,
+                relative_gap=math.nan, terminal_error=math.nan, max_torque=math.nan,
+                reasons=(f"no solution: {exc}",), tf_grid=math.nan,
+                solve_seconds=time.perf_counter() - t0, n_flexible=modal.n_modes - 1)
         points.append(res)
         if on_point is not None:
             on_point(res)

@@ -424,10 +424,14 @@ def _solve_rate_limited(
     best: tuple | None = None
     tf_grid = math.nan
     omega_max = float(np.max(modal.omega))
+    tried_m: set[int] = set()
     for m_base in n_steps:
         # resolve the ramps (u_max / rate) and the highest mode on the grid
         m = int(min(max(m_base, math.ceil(4 * tf_rigid * rate / u_max),
                         math.ceil(omega_max * tf_rigid / 0.5)), 20000))
+        if m in tried_m:
+            continue  # the same grid again (the highest mode sets it): the same answer
+        tried_m.add(m)
         say(f"rate-limited grid LP: {m} steps")
         try:
             grid = grid_rate_limited(sys, tf_rigid, m)
