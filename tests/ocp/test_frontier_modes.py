@@ -19,7 +19,7 @@ from slewopt.problem import load_problem
 from slewopt.problem.units import to_display
 
 TAMU = Path(__file__).resolve().parents[2] / "problems" / "tamu1991.toml"
-RATES = (604.711, 2925.36)  # ozf*in/s: the alpha = 0.2 and 0.05 torque-shaped profiles' rates
+RATES = (604.711, 865.007)  # ozf*in/s: the alpha = 0.2 and 0.15 torque-shaped profiles' rates
 
 
 @pytest.fixture(scope="module")
@@ -47,3 +47,27 @@ def test_four_modes_certified_monotone_and_bounded(tamu):
         assert res.tf >= fewer.tf * (1 - 1e-12)
         tfs.append(res.tf)
     assert tfs[0] > tfs[1]  # a lower rate limit costs time
+
+
+def test_a_rate_without_candidate_is_reported_not_fatal(monkeypatch):
+    """One rate whose solver finds no candidate: that point says why (tf nan, never a guessed
+    time) and the other rates are solved as without it."""
+    import slewopt.ocp.frontier as frontier
+
+    lumped = load_problem(TAMU.parent / "two_mass.toml")
+    modal = modal_model(lumped, 1)
+    real = frontier.solve_rate_limited
+
+    def flaky(modal, start, angle, u_max, rate, **kw):
+        if rate == 1.0:
+            raise RuntimeError("rate-limited minimum time: no candidate; test")
+        return real(modal, start, angle, u_max, rate, **kw)
+
+    monkeypatch.setattr(frontier, "solve_rate_limited", flaky)
+    fr = frontier.solve_frontier(modal, 0.0, 1.0, 1.0, [1.0, 3.0])
+    bad, good = fr.points
+    assert bad.method == "failed" and not bad.certified and bad.tf != bad.tf  # nan
+    assert "no candidate; test" in bad.reasons[0]
+    assert bad.tf_rigid == pytest.approx(rigid_rate_limited_time(1.0, 1.0, 1.0, 2.0), rel=1e-12)
+    alone = real(modal, 0.0, 1.0, 1.0, 3.0)
+    assert good.certified and good.tf == pytest.approx(alone.tf, rel=1e-12)
