@@ -463,6 +463,8 @@ class ExtremalInfo:
         Updates of ``tf`` and Newton steps on the costate.
     history : tuple of (float, float, int)
         ``(tf, reach fraction, number of switches)`` after each update of ``tf``.
+    evaluations : int
+        Evaluations of the extremal control (zero searches of sigma), trial points included.
     """
 
     converged: bool
@@ -471,6 +473,7 @@ class ExtremalInfo:
     outer_iterations: int
     inner_iterations: int
     history: tuple[tuple[float, float, int], ...]
+    evaluations: int = 0
 
     @property
     def iterations(self) -> int:
@@ -479,7 +482,7 @@ class ExtremalInfo:
 
 
 def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=0.0,
-                    patience=3, stuck=10, flow=None):
+                    patience=3, stuck=10, flow=None, budget=None):
     """``S(tf) = min { u_max int |sigma_lambda| : lambda^T d = -1 }``, ``d = x_f - expm(A tf) x0``:
     the largest fraction of the transfer reachable in ``tf`` (convex duality), by damped,
     regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane.
@@ -488,7 +491,10 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=
     ``floor`` and ``patience`` accepted steps have not halved its best value (near-degenerate
     switch pairs put the floor well above ``tol``; iterating on only redraws round-off), or
     after ``stuck`` such steps at any level (the Newton model blind to a switch pair about to
-    be born: a restart from the next ``tf`` with a fresh damping gets past it sooner)."""
+    be born: a restart from the next ``tf`` with a fresh damping gets past it sooner). At most
+    ``budget`` evaluations of the extremal control (every trial point counts).
+
+    Returns ``(point, Newton steps, evaluations)``."""
     Einv = scipy.linalg.expm(A * tf)
     d = xf - Einv @ x0
     ds = d * R  # constraint in mu: mu^T (R d) = -1
@@ -497,6 +503,8 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=
     mu = lam / R
     mu = mu_p + Z @ (Z.T @ mu) if abs(mu @ ds) < 1e-300 else mu / -(mu @ ds)
     pt = _evaluate(A, b, x0, u_max, R * mu, tf, m, flow)
+    n_eval = 1
+    budget = np.inf if budget is None else budget
     reg = 1e-10
     its = 0
     best_g = np.inf
@@ -532,6 +540,7 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=
             alpha = 1.0
             while alpha > 1e-4:
                 mu_new = mu + alpha * (Z @ step)
+                n_eval += 1
                 try:
                     cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m, flow)
                 except ValueError:
@@ -545,14 +554,16 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=
                     accepted = True
                     break
                 alpha *= 0.25
-            if accepted:
+                if n_eval >= budget:
+                    break
+            if accepted or n_eval >= budget:
                 break
             reg *= 100
         if not accepted:
             break
         mu, pt = mu_new, cand
         reg = max(reg / 100, 1e-12) if alpha == 1.0 else reg
-    return pt, its
+    return pt, its, n_eval
 
 
 @single_threaded
@@ -569,6 +580,7 @@ def extremal_min_time(
     accept_tol: float = 1e-9,
     max_outer: int = 40,
     max_inner: int = 60,
+    max_evaluations: int = 6000,
     per_period: int = 32,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[BangBang, NDArray[np.float64], ExtremalInfo]:
@@ -597,6 +609,9 @@ def extremal_min_time(
         search has failed.
     max_outer, max_inner : int, optional
         Iteration limits.
+    max_evaluations : int, optional
+        Limit on evaluations of the extremal control (each a zero search of sigma), trial
+        points of the line searches included.
     per_period : int, optional
         Grid points per period of the fastest eigenvalue in the zero search.
     progress : callable, optional
@@ -624,20 +639,22 @@ def extremal_min_time(
     flow = ModalFlow.of(A, b)  # a modal plant's arcs in closed form (else one expm per arc)
     lam = np.asarray(lam_guess, float)
     history = []
-    inner = 0
+    inner = evaluations = 0
     pt = None
     rn = best_rn = np.inf
     for _ in range(max_outer):
-        pt, its = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
-                                  max_iter=max_inner, floor=0.1 * accept_tol, flow=flow)
+        pt, its, n_eval = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
+                                          max_iter=max_inner, floor=0.1 * accept_tol,
+                                          flow=flow, budget=max_evaluations - evaluations)
         inner += its
+        evaluations += n_eval
         lam = pt.lam
         S = pt.value
         rn = float(np.max(np.abs(R * (pt.x_tf - xf))))
         history.append((tf, S, pt.bang.n_switches))
         say(f"extremal: tf = {tf:.13f} s, reach fraction 1 {S - 1:+.3e}, "
             f"{pt.bang.n_switches} switches, residual {rn:.2e} ({its} Newton steps)")
-        if rn <= tol:
+        if rn <= tol or evaluations >= max_evaluations:
             break
         if len(history) > 3 and rn >= 0.5 * best_rn and rn <= accept_tol:
             break  # round-off floor: no further progress
@@ -654,7 +671,7 @@ def extremal_min_time(
     term = terminal_error(pt.x_tf, x0, xf, bang.tf)
     info = ExtremalInfo(converged=converged, residual=rn, terminal_error=term,
                         outer_iterations=len(history), inner_iterations=inner,
-                        history=tuple(history))
+                        history=tuple(history), evaluations=evaluations)
     lam = pt.lam
     h_tf = float(lam @ (A @ xf + b * bang.arc_values[-1]))
     if h_tf < 0:
@@ -663,6 +680,7 @@ def extremal_min_time(
         raise CostateShootingError(
             f"extremal search did not converge: scaled terminal residual {rn:.2e} > "
             f"{accept_tol:.0e} "
-            f"after {len(history)} updates of tf and {inner} Newton steps "
+            f"after {len(history)} updates of tf, {inner} Newton steps and {evaluations} "
+            f"evaluations{' (the limit)' if evaluations >= max_evaluations else ''} "
             f"({bang.n_switches} switches at tf = {bang.tf:.12g} s)")
     return bang, lam, info
