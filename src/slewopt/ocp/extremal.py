@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from slewopt.ocp.bangbang import BangBang, arc_maps, as_system, final_state, terminal_error
 from slewopt.ocp.modalflow import ModalFlow
@@ -67,10 +67,17 @@ def one_blas_thread():
         return
     token = _ONE_THREAD.set(True)
     try:
-        with threadpool_limits(1):
+        with _controller().limit(limits=1):
             yield
     finally:
         _ONE_THREAD.reset(token)
+
+
+@functools.cache
+def _controller() -> ThreadpoolController:
+    """The loaded thread pools, scanned once (BLAS is loaded with numpy and scipy, before any
+    solve): a fresh scan per limit costs tens of milliseconds on a busy machine."""
+    return ThreadpoolController()
 
 
 def single_threaded(func):
