@@ -71,3 +71,16 @@ def test_a_rate_without_candidate_is_reported_not_fatal(monkeypatch):
     assert bad.tf_rigid == pytest.approx(rigid_rate_limited_time(1.0, 1.0, 1.0, 2.0), rel=1e-12)
     alone = real(modal, 0.0, 1.0, 1.0, 3.0)
     assert good.certified and good.tf == pytest.approx(alone.tf, rel=1e-12)
+
+
+def test_two_modes_at_a_high_rate_certified(tamu):
+    """At 5000 ozf*in/s the duality certificate crashed: the batched and the scalar switching
+    function disagreed in sign at round-off next to a zero (now a zero at the sample)."""
+    m = tamu.maneuver
+    per = to_display(1.0, tamu.units.torque)
+    two = modal_model(tamu, 2, "fe")
+    res = solve_rate_limited(two, m.start, m.angle, m.torque_limit, 5000 / per)
+    assert res.certified and res.relative_gap <= 1e-9
+    inertia = 1.0 / float(two.Phi[:, 0] @ two.model.slewed) ** 2
+    rigid = rigid_rate_limited_time(m.angle, m.torque_limit, 5000 / per, inertia)
+    assert rigid < res.tf < rigid * (1 + 1e-3)

@@ -100,7 +100,11 @@ def _abs_integral(fun: Callable[[float], float], integ: Callable[[float, float],
     fs = vec(ts) if vec is not None else np.array([fun(t) for t in ts])
     cuts = [a]
     for i in np.flatnonzero(np.sign(fs[:-1]) * np.sign(fs[1:]) < 0):
-        cuts.append(scipy.optimize.brentq(fun, ts[i], ts[i + 1], xtol=1e-15 * max(c, 1.0)))
+        fa, fb = fun(ts[i]), fun(ts[i + 1])
+        if fa * fb < 0:
+            cuts.append(scipy.optimize.brentq(fun, ts[i], ts[i + 1], xtol=1e-15 * max(c, 1.0)))
+        else:  # the batched and the scalar f disagree in sign at round-off: a zero at an end
+            cuts.append(ts[i] if abs(fa) <= abs(fb) else ts[i + 1])
     cuts.append(c)
     return float(sum(abs(integ(x, y)) for x, y in itertools.pairwise(cuts)))
 

@@ -143,7 +143,9 @@ def solve_frontier(
         t0 = time.perf_counter()
         try:
             res = solve_rate_limited(modal, start, angle, u_max, r, progress=progress)
-        except RuntimeError as exc:  # no candidate at this rate: say so, keep the others
+        except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
+            # no candidate at this rate (the rates themselves were checked above): say so and
+            # keep the others
             tf_rigid = rigid_rate_limited_time(angle, u_max, r, inertia)
             res = RateLimitedResult(
                 tf=math.nan, tf_rigid=tf_rigid, rate=r, u_max=float(u_max), arcs=(),
