@@ -19,7 +19,7 @@ from slewopt.problem import load_problem
 from slewopt.problem.units import to_display
 
 TAMU = Path(__file__).resolve().parents[2] / "problems" / "tamu1991.toml"
-RATES = (604.711, 865.007)  # ozf*in/s: the alpha = 0.2 and 0.15 torque-shaped profiles' rates
+RATES = (604.711, 2925.36)  # ozf*in/s: the alpha = 0.2 and 0.05 torque-shaped profiles' rates
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +28,8 @@ def tamu():
 
 
 def test_four_modes_certified_monotone_and_bounded(tamu):
+    """At 2925 ozf*in/s the optimizer's KKT multipliers left a duality gap of 2e-9; the switch
+    and junction conditions' costate proves the bound (the better of the two is taken)."""
     m = tamu.maneuver
     per = to_display(1.0, tamu.units.torque)
     four, two = modal_model(tamu, 4, "fe"), modal_model(tamu, 2, "fe")

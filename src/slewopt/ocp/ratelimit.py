@@ -494,6 +494,12 @@ def _assess(sys: RateLimitedSystem, arcs: list[Arc], tf_rigid: float, gap_tol: f
     if abs(T - tf_rigid) <= 1e-11 * T and not why:
         return True, "rigid-body bound", 0.0, [], arcs, tf_rigid, term, u_peak
     cert = dual_certificate(sys, arcs, lam)
+    if lam is not None and cert.relative_gap > gap_tol:
+        # weak duality holds for any multipliers: the switch and junction conditions' costate
+        # may bound tighter than the optimizer's KKT estimate; the better bound is proven
+        alt = dual_certificate(sys, arcs)
+        if alt.lower_bound > cert.lower_bound:
+            cert = alt
     gap = cert.relative_gap
     lower = max(cert.lower_bound, tf_rigid)
     gap = (T - lower) / T
