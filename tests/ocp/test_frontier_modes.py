@@ -73,6 +73,14 @@ def test_a_rate_without_candidate_is_reported_not_fatal(monkeypatch):
     assert bad.tf_rigid == pytest.approx(rigid_rate_limited_time(1.0, 1.0, 1.0, 2.0), rel=1e-12)
     alone = real(modal, 0.0, 1.0, 1.0, 3.0)
     assert good.certified and good.tf == pytest.approx(alone.tf, rel=1e-12)
+    # the frontier job prints, tabulates and plots it (the JSON holds null for the time)
+    from slewopt.jobs.frontier import frontier as frontier_job
+
+    job = frontier_job(lumped, rates="1,3")
+    text = job.summary()
+    assert "rate 1: no solution: rate-limited minimum time: no candidate; test" in text
+    assert job.table()["tf"][0] is None and job.table()["method"] == ["failed", good.method]
+    job.figure()
 
 
 def test_two_modes_at_a_high_rate_certified(tamu):

@@ -42,10 +42,11 @@ class Frontier(JobResult):
                  f"{d['n_flexible']} flexible modes (|u| <= {d['torque_limit']:g} {unit}, "
                  "u = 0 at both ends)"]
         tb = d["tf_bang_bang"]
-        rows = [[f"{p['rate']:.6g}", f"{p['tf']:.9f}", f"{p['tf_rigid']:.9f}",
-                 f"{100 * (p['tf'] / tb - 1):.2f}", str(p["n_holds"]), str(p["n_switches"]),
+        rows = [[f"{p['rate']:.6g}", _fmt(p["tf"], ".9f"), f"{p['tf_rigid']:.9f}",
+                 _fmt(None if p["tf"] is None else 100 * (p["tf"] / tb - 1), ".2f"),
+                 str(p["n_holds"]), str(p["n_switches"]),
                  p["method"] if p["certified"] else "NOT certified",
-                 f"{p['relative_gap']:.1e}"] for p in d["points"]]
+                 _fmt(p["relative_gap"], ".1e")] for p in d["points"]]
         lines.append(text_table([f"rate [{unit}/s]", "tf [s]", "rigid [s]", "+t %", "holds",
                                  "switches", "certified by", "gap"], rows))
         lines.append(f"+t: against the rigid bang-bang time {tb:.6f} s; rigid: the rigid "
@@ -53,8 +54,8 @@ class Frontier(JobResult):
                      "lower bound) / tf")
         rows = []
         for sd in d["profiles"]:
-            f = next((p for p in d["points"]
-                      if abs(p["rate"] - sd["max_rate"]) <= 1e-9 * sd["max_rate"]), None)
+            f = next((p for p in d["points"] if p["tf"] is not None
+                      and abs(p["rate"] - sd["max_rate"]) <= 1e-9 * sd["max_rate"]), None)
             rows.append([sd["name"], f"{sd['alpha']:g}", f"{sd['tf']:.6f}",
                          f"{sd['max_rate']:.6g}", f"{f['tf']:.6f}" if f else "",
                          f"{100 * (sd['tf'] / f['tf'] - 1):.1f}" if f else ""])
@@ -82,6 +83,11 @@ class Frontier(JobResult):
                              rate_scale=to_display(1.0, unit.removesuffix("/s")),
                              title=f"{d['problem']}: minimum time against torque rate, rigid + "
                              f"{d['n_flexible']} modes (labels: alpha)")
+
+
+def _fmt(x: float | None, spec: str) -> str:
+    """``x`` formatted, ``"nan"`` for a rate that has no solution (``None`` once in JSON)."""
+    return "nan" if x is None or x != x else format(x, spec)
 
 
 def parse_rates(rates: str | Sequence[float] | None, unit: str) -> list[float] | None:
