@@ -26,17 +26,21 @@ residuals read as relative switch-time errors, whatever the frequencies of the m
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import itertools
 import math
 from collections.abc import Callable
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from slewopt.ocp.bangbang import BangBang, arc_maps, as_system, final_state, terminal_error
+from slewopt.ocp.modalflow import ModalFlow
 
 __all__ = [
     "CostateShootingError",
@@ -44,20 +48,45 @@ __all__ = [
     "costate_from_switches",
     "extremal_min_time",
     "grid_points",
+    "one_blas_thread",
     "single_threaded",
     "switching_function",
     "switching_zeros",
 ]
 
 
+_ONE_THREAD: ContextVar[bool] = ContextVar("slewopt_one_blas_thread", default=False)
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """BLAS limited to one thread inside the block (once: nested blocks cost nothing, where
+    each :func:`threadpoolctl.threadpool_limits` scans the loaded libraries, ~10 ms)."""
+    if _ONE_THREAD.get():
+        yield
+        return
+    token = _ONE_THREAD.set(True)
+    try:
+        with _controller().limit(limits=1):
+            yield
+    finally:
+        _ONE_THREAD.reset(token)
+
+
+@functools.cache
+def _controller() -> ThreadpoolController:
+    """The loaded thread pools, scanned once (BLAS is loaded with numpy and scipy, before any
+    solve): a fresh scan per limit costs tens of milliseconds on a busy machine."""
+    return ThreadpoolController()
+
+
 def single_threaded(func):
-    """Run ``func`` with BLAS limited to one thread: its matrices are small, and threads on a
-    shared machine make each product orders of magnitude slower."""
-    import functools
+    """Run ``func`` with BLAS limited to one thread (:func:`one_blas_thread`): its matrices are
+    small, and threads on a shared machine make each product orders of magnitude slower."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        with threadpool_limits(1):
+        with one_blas_thread():
             return func(*args, **kwargs)
 
     return wrapper
@@ -75,21 +104,27 @@ def grid_points(A: NDArray[np.float64], tf: float, per_period: int = 32,
     return int(max(minimum, math.ceil(tf * rho / (2 * math.pi) * per_period)))
 
 
-def _sigma_grid(A, b, lam, tf, m):
-    """:func:`switching_function` with its factors: ``sigma(tau = (a q + i) h) = W[a] . G[i]``."""
+def _sigma_grid(A, b, lam, tf, m, flow=None):
+    """:func:`switching_function` with its factors: ``sigma(tau = (a q + i) h) = W[a] . G[i]``
+    (``W[a] = expm(A^T a q h) lam``, ``G[i] = expm(A i h) b``: in closed form for a modal
+    plant, else by repeated products of two matrix exponentials)."""
     h = tf / m
     q = max(1, math.isqrt(m + 1))
     na = -(-(m + 1) // q)
-    Eh = scipy.linalg.expm(A * h)
-    EqT = scipy.linalg.expm(A.T * (q * h))
-    G = np.empty((q, b.size))
-    G[0] = b
-    for i in range(1, q):
-        G[i] = Eh @ G[i - 1]
-    W = np.empty((na, b.size))
-    W[0] = lam
-    for a in range(1, na):
-        W[a] = EqT @ W[a - 1]
+    if flow is not None:
+        G = flow.impulse(h * np.arange(q))
+        W = flow.adjoint(lam, (q * h) * np.arange(na))
+    else:
+        Eh = scipy.linalg.expm(A * h)
+        EqT = scipy.linalg.expm(A.T * (q * h))
+        G = np.empty((q, b.size))
+        G[0] = b
+        for i in range(1, q):
+            G[i] = Eh @ G[i - 1]
+        W = np.empty((na, b.size))
+        W[0] = lam
+        for a in range(1, na):
+            W[a] = EqT @ W[a - 1]
     sig = (W @ G.T).reshape(-1)[: m + 1]
     dsig = -(W @ (G @ A.T).T).reshape(-1)[: m + 1]
     t = tf - h * np.arange(m + 1)
@@ -102,7 +137,8 @@ def switching_function(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
     """``sigma(t) = lam_f^T expm(A (tf - t)) b`` and ``sigma'(t)`` on ``m + 1`` uniform points.
 
     Two matrix exponentials and ``O(sqrt(m))`` products: with ``tau = tf - t = (a q + i) h``,
-    ``sigma = (expm(A^T q h)^a lam_f) . (expm(A h)^i b)``.
+    ``sigma = (expm(A^T q h)^a lam_f) . (expm(A h)^i b)`` (both factors in closed form for a
+    modal plant, :class:`~slewopt.ocp.modalflow.ModalFlow`).
 
     Returns
     -------
@@ -110,7 +146,7 @@ def switching_function(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         Ascending times on ``[0, tf]``, ``sigma`` and ``d sigma / dt`` there.
     """
     A, b = as_system(A, B)
-    return _sigma_grid(A, b, np.asarray(lam_f, float), float(tf), int(m))[:3]
+    return _sigma_grid(A, b, np.asarray(lam_f, float), float(tf), int(m), ModalFlow.of(A, b))[:3]
 
 
 def _cubic_eval(c, x):
@@ -118,17 +154,24 @@ def _cubic_eval(c, x):
 
 
 def _cubic_root(c, lo, hi):
-    """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` (vectorized
-    bisection, 44 halvings: 1e-13 of the spacing, before the polish on the exact sigma)."""
+    """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` where it is
+    monotone (vectorized: 20 halvings, then Newton kept inside the bracket: 1e-13 of the
+    spacing, before the polish on the exact sigma)."""
     flo = _cubic_eval(c, lo)
-    for _ in range(44):
+    for _ in range(20):
         mid = 0.5 * (lo + hi)
         fm = _cubic_eval(c, mid)
         left = flo * fm <= 0
         hi = np.where(left, mid, hi)
         lo = np.where(left, lo, mid)
         flo = np.where(left, flo, fm)
-    return 0.5 * (lo + hi)
+    x = 0.5 * (lo + hi)
+    for _ in range(3):
+        d = (3 * c[3] * x + 2 * c[2]) * x + c[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_new = x - _cubic_eval(c, x) / d
+        x = np.where(np.isfinite(x_new) & (x_new >= lo) & (x_new <= hi), x_new, x)
+    return x
 
 
 def _hermite_roots(t, s, ds):
@@ -136,9 +179,15 @@ def _hermite_roots(t, s, ds):
 
     Each interval's cubic is split at its interior extrema into monotone pieces, so a pair of
     zeros closer than the spacing (sigma dipping through zero between two samples) is found.
+    Only intervals whose cubic can come near zero are examined: on ``[0, 1]`` it stays within
+    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``.
     """
     h = t[1] - t[0]
+    tol = 1e-3 * float(np.max(np.abs(s)))
     s0, s1, d0, d1 = s[:-1], s[1:], h * ds[:-1], h * ds[1:]
+    reach = 5 * np.abs(s1 - s0) + 4 * np.abs(d0) + 2 * np.abs(d1) + tol
+    sub = np.flatnonzero(np.abs(s0) <= reach)
+    t0, s0, s1, d0, d1 = t[:-1][sub], s0[sub], s1[sub], d0[sub], d1[sub]
     a1, a2, a3 = d0, -3 * s0 - 2 * d0 + 3 * s1 - d1, 2 * s0 + d0 - 2 * s1 + d1
     disc = a2**2 - 3 * a3 * a1
     ok = disc >= 0
@@ -162,18 +211,17 @@ def _hermite_roots(t, s, ds):
         if np.any(br):
             k = np.flatnonzero(br)
             x = _cubic_root(cc[:, k], lo[k], hi[k])
-            roots.append(t[idx[k]] + h * x)
+            roots.append(t0[idx[k]] + h * x)
     found = np.sort(np.concatenate(roots)) if roots else np.empty(0)
     # extrema that come close to zero without crossing it in the interpolant: the cubic's
     # error (about (h omega)^4 / 384 of sigma) could hide a crossing; they are checked on the
     # exact sigma by the caller
     near = []
-    tol = 1e-3 * float(np.max(np.abs(s)))
     for e in (ea, eb):
         inside = e < 1
         pe = _cubic_eval(c, np.where(inside, e, 0.0))
         sel = inside & (np.abs(pe) <= tol) & (pe * s0 > 0)
-        near.append(t[:-1][sel] + h * e[sel])
+        near.append(t0[sel] + h * e[sel])
     return found, np.concatenate(near)
 
 
@@ -218,12 +266,57 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         ``sigma'`` at each zero.
     """
     A, b = as_system(A, B)
-    lam = np.asarray(lam_f, float)
-    m = m or grid_points(A, tf)
-    t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, float(tf), m)
+    return _switching_zeros(A, b, np.asarray(lam_f, float), float(tf), m or grid_points(A, tf),
+                            ModalFlow.of(A, b))
+
+
+def _polish_modal(flow, A, lam, tf, h, raw, near):
+    """Newton on the exact sigma of a modal plant (closed form, no Taylor series): the
+    extrema near zero first (two more root guesses where one crosses), then every root."""
+    l1 = A.T @ lam
+    l2 = A.T @ l1
+
+    def sig(tt):  # sigma, d sigma / dt, d^2 sigma / dt^2
+        V = flow.impulse(tf - tt)
+        return V @ lam, -(V @ l1), V @ l2
+
+    if near.size:
+        s_grid = sig(tf - h * np.rint((tf - near) / h))[0]  # at the nearest grid point
+        x = near
+        for _ in range(8):  # Newton on sigma' = 0
+            _, d1, d2 = sig(x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                de = np.clip(np.where(d2 != 0, d1 / d2, 0.0), -h, h)
+            x = x - de
+            if not np.any(np.abs(de) > 2e-14 * tf):
+                break
+        f, _, d2 = sig(x)
+        cross = (f * s_grid < 0) & (f * d2 < 0)  # the extremum is across zero from the grid
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.sqrt(np.where(cross, -2 * f / d2, 0.0))
+        raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
+        raw = raw[(raw > 0) & (raw < tf)]
+    z = raw
+    done = 2e-14 * tf  # a switch-time error far below the costate search's floor
+    for _ in range(8):
+        f, d1, _ = sig(z)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            de = np.clip(np.where(d1 != 0, f / d1, 0.0), -h, h)
+        z = z - de
+        if not np.any(np.abs(de) > done):
+            break  # quadratic convergence: the last step is far below the floor
+    return z, sig(z)[1]
+
+
+def _switching_zeros(A, b, lam, tf, m, flow):
+    """:func:`switching_zeros` with the plant checked and its modal flow (or ``None``) given."""
+    t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, tf, m, flow)
     raw, near = _hermite_roots(t, s, ds)
     raw = raw[(raw > 0) & (raw < tf)]
     near = near[(near > 0) & (near < tf)]
+    if flow is not None:
+        z, slopes = _polish_modal(flow, A, lam, tf, h, raw, near)
+        return _first_sign(t, s, tf, z, slopes)
     krylov_terms = 26
     if near.size:  # exact extremum of sigma there: two more root guesses where it crosses
         c, e, tj = _taylor(A, W, G, q, h, tf, m, near, krylov_terms)
@@ -260,7 +353,11 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
         e = e - de
     pw = e[:, None] ** powers
     slopes = -np.einsum("ij,ij->i", c[:, 1:], powers[1:] * pw[:, :-1])
-    z = tj - e
+    return _first_sign(t, s, tf, tj - e, slopes)
+
+
+def _first_sign(t, s, tf, z, slopes):
+    """Sorted, deduplicated zeros in ``(0, tf)`` with their slopes, and the first arc's sign."""
     order = np.argsort(z)
     z, slopes = z[order], slopes[order]
     keep = (z > 0) & (z < tf)
@@ -333,9 +430,12 @@ class _Point:
         return float(self.lam @ (self.free - self.x_tf))
 
 
-def _evaluate(A, b, x0, u_max, lam, tf, m) -> _Point:
-    first, z, sl = switching_zeros(A, b, lam, tf, m)
+def _evaluate(A, b, x0, u_max, lam, tf, m, flow: ModalFlow | None = None) -> _Point:
+    first, z, sl = _switching_zeros(A, b, lam, tf, m, flow)
     bang = BangBang(u_max, first, tuple(z), tf)
+    if flow is not None:  # modal plant: closed form, vectorized over switches and modes
+        x_tf, free, v0, V = flow.bang_bang(x0, bang)
+        return _Point(lam, tf, bang, x_tf, free, v0, V, sl)
     maps = arc_maps(A, b, bang)
     x_tf = final_state(x0, maps)
     n = b.size
@@ -370,6 +470,8 @@ class ExtremalInfo:
         Updates of ``tf`` and Newton steps on the costate.
     history : tuple of (float, float, int)
         ``(tf, reach fraction, number of switches)`` after each update of ``tf``.
+    evaluations : int
+        Evaluations of the extremal control (zero searches of sigma), trial points included.
     """
 
     converged: bool
@@ -378,6 +480,7 @@ class ExtremalInfo:
     outer_iterations: int
     inner_iterations: int
     history: tuple[tuple[float, float, int], ...]
+    evaluations: int = 0
 
     @property
     def iterations(self) -> int:
@@ -385,10 +488,20 @@ class ExtremalInfo:
         return self.inner_iterations
 
 
-def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
+def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter, floor=0.0,
+                    patience=3, stuck=10, flow=None, budget=None):
     """``S(tf) = min { u_max int |sigma_lambda| : lambda^T d = -1 }``, ``d = x_f - expm(A tf) x0``:
     the largest fraction of the transfer reachable in ``tf`` (convex duality), by damped,
-    regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane."""
+    regularized Newton in the scaled costate ``mu = lambda / R`` on the hyperplane.
+
+    Stops when the scaled gradient reaches ``tol``, or at the round-off floor: once it is below
+    ``floor`` and ``patience`` accepted steps have not halved its best value (near-degenerate
+    switch pairs put the floor well above ``tol``; iterating on only redraws round-off), or
+    after ``stuck`` such steps at any level (the Newton model blind to a switch pair about to
+    be born: a restart from the next ``tf`` with a fresh damping gets past it sooner). At most
+    ``budget`` evaluations of the extremal control (every trial point counts).
+
+    Returns ``(point, Newton steps, evaluations)``."""
     Einv = scipy.linalg.expm(A * tf)
     d = xf - Einv @ x0
     ds = d * R  # constraint in mu: mu^T (R d) = -1
@@ -396,9 +509,13 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
     mu_p = -ds / (ds @ ds)
     mu = lam / R
     mu = mu_p + Z @ (Z.T @ mu) if abs(mu @ ds) < 1e-300 else mu / -(mu @ ds)
-    pt = _evaluate(A, b, x0, u_max, R * mu, tf, m)
+    pt = _evaluate(A, b, x0, u_max, R * mu, tf, m, flow)
+    n_eval = 1
+    budget = np.inf if budget is None else budget
     reg = 1e-10
     its = 0
+    best_g = np.inf
+    stale = 0
 
     def gnorm(p: _Point) -> float:
         return float(np.max(np.abs(Z.T @ (R * (p.free - p.x_tf)))))
@@ -408,8 +525,18 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
         H = Z.T @ (R[:, None] * _hessian(pt) * R[None, :]) @ Z
         f0 = pt.value
         scale_h = max(float(np.max(np.abs(np.diag(H)), initial=0.0)), 1e-300)
-        if float(np.max(np.abs(g))) <= tol:  # scaled like the terminal residual
+        g_max = float(np.max(np.abs(g)))
+        if g_max <= tol:  # scaled like the terminal residual
             break
+        if g_max < 0.5 * best_g:
+            best_g, stale = g_max, 0
+        else:
+            stale += 1
+        if best_g <= floor and stale >= patience:
+            break  # round-off floor
+        if stale >= stuck:
+            break  # no progress (a switch pair the Newton model cannot see): the caller
+            # updates tf and restarts from here
         accepted = False
         while reg < 1e12:
             # Levenberg-Marquardt with a gradient-proportional floor (Yamashita-Fukushima):
@@ -420,8 +547,9 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
             alpha = 1.0
             while alpha > 1e-4:
                 mu_new = mu + alpha * (Z @ step)
+                n_eval += 1
                 try:
-                    cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m)
+                    cand = _evaluate(A, b, x0, u_max, R * mu_new, tf, m, flow)
                 except ValueError:
                     cand = None
                 # Armijo on the convex objective; at its round-off level (a decrease of
@@ -433,14 +561,16 @@ def _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, *, tol, max_iter):
                     accepted = True
                     break
                 alpha *= 0.25
-            if accepted:
+                if n_eval >= budget:
+                    break
+            if accepted or n_eval >= budget:
                 break
             reg *= 100
         if not accepted:
             break
         mu, pt = mu_new, cand
         reg = max(reg / 100, 1e-12) if alpha == 1.0 else reg
-    return pt, its
+    return pt, its, n_eval
 
 
 @single_threaded
@@ -457,6 +587,7 @@ def extremal_min_time(
     accept_tol: float = 1e-9,
     max_outer: int = 40,
     max_inner: int = 60,
+    max_evaluations: int = 6000,
     per_period: int = 32,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[BangBang, NDArray[np.float64], ExtremalInfo]:
@@ -485,6 +616,9 @@ def extremal_min_time(
         search has failed.
     max_outer, max_inner : int, optional
         Iteration limits.
+    max_evaluations : int, optional
+        Limit on evaluations of the extremal control (each a zero search of sigma), trial
+        points of the line searches included.
     per_period : int, optional
         Grid points per period of the fastest eigenvalue in the zero search.
     progress : callable, optional
@@ -509,22 +643,25 @@ def extremal_min_time(
     tf = float(tf_guess)
     m = grid_points(A, tf, per_period)
     R = _row_scale(A, b, tf, u_max, m)
+    flow = ModalFlow.of(A, b)  # a modal plant's arcs in closed form (else one expm per arc)
     lam = np.asarray(lam_guess, float)
     history = []
-    inner = 0
+    inner = evaluations = 0
     pt = None
     rn = best_rn = np.inf
     for _ in range(max_outer):
-        pt, its = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
-                                  max_iter=max_inner)
+        pt, its, n_eval = _reach_fraction(A, b, x0, xf, u_max, lam, tf, m, R, tol=0.3 * tol,
+                                          max_iter=max_inner, floor=0.1 * accept_tol,
+                                          flow=flow, budget=max_evaluations - evaluations)
         inner += its
+        evaluations += n_eval
         lam = pt.lam
         S = pt.value
         rn = float(np.max(np.abs(R * (pt.x_tf - xf))))
         history.append((tf, S, pt.bang.n_switches))
         say(f"extremal: tf = {tf:.13f} s, reach fraction 1 {S - 1:+.3e}, "
             f"{pt.bang.n_switches} switches, residual {rn:.2e} ({its} Newton steps)")
-        if rn <= tol:
+        if rn <= tol or evaluations >= max_evaluations:
             break
         if len(history) > 3 and rn >= 0.5 * best_rn and rn <= accept_tol:
             break  # round-off floor: no further progress
@@ -532,13 +669,16 @@ def extremal_min_time(
         dS = u_max * abs(float(lam @ pt.v0))
         if not dS > 0:
             break
-        tf = tf + (1.0 - S) / dS
+        dtf = (1.0 - S) / dS
+        if rn <= accept_tol and abs(dtf) <= 8 * np.finfo(float).eps * tf:
+            break  # tf at round-off and the costate at its floor: nothing left to gain
+        tf = tf + dtf
     converged = rn <= accept_tol
     bang = pt.bang
     term = terminal_error(pt.x_tf, x0, xf, bang.tf)
     info = ExtremalInfo(converged=converged, residual=rn, terminal_error=term,
                         outer_iterations=len(history), inner_iterations=inner,
-                        history=tuple(history))
+                        history=tuple(history), evaluations=evaluations)
     lam = pt.lam
     h_tf = float(lam @ (A @ xf + b * bang.arc_values[-1]))
     if h_tf < 0:
@@ -547,6 +687,7 @@ def extremal_min_time(
         raise CostateShootingError(
             f"extremal search did not converge: scaled terminal residual {rn:.2e} > "
             f"{accept_tol:.0e} "
-            f"after {len(history)} updates of tf and {inner} Newton steps "
+            f"after {len(history)} updates of tf, {inner} Newton steps and {evaluations} "
+            f"evaluations{' (the limit)' if evaluations >= max_evaluations else ''} "
             f"({bang.n_switches} switches at tf = {bang.tf:.12g} s)")
     return bang, lam, info

@@ -424,10 +424,14 @@ def _solve_rate_limited(
     best: tuple | None = None
     tf_grid = math.nan
     omega_max = float(np.max(modal.omega))
+    tried_m: set[int] = set()
     for m_base in n_steps:
         # resolve the ramps (u_max / rate) and the highest mode on the grid
         m = int(min(max(m_base, math.ceil(4 * tf_rigid * rate / u_max),
                         math.ceil(omega_max * tf_rigid / 0.5)), 20000))
+        if m in tried_m:
+            continue  # the same grid again (the highest mode sets it): the same answer
+        tried_m.add(m)
         say(f"rate-limited grid LP: {m} steps")
         try:
             grid = grid_rate_limited(sys, tf_rigid, m)
@@ -490,6 +494,12 @@ def _assess(sys: RateLimitedSystem, arcs: list[Arc], tf_rigid: float, gap_tol: f
     if abs(T - tf_rigid) <= 1e-11 * T and not why:
         return True, "rigid-body bound", 0.0, [], arcs, tf_rigid, term, u_peak
     cert = dual_certificate(sys, arcs, lam)
+    if lam is not None and cert.relative_gap > gap_tol:
+        # weak duality holds for any multipliers: the switch and junction conditions' costate
+        # may bound tighter than the optimizer's KKT estimate; the better bound is proven
+        alt = dual_certificate(sys, arcs)
+        if alt.lower_bound > cert.lower_bound:
+            cert = alt
     gap = cert.relative_gap
     lower = max(cert.lower_bound, tf_rigid)
     gap = (T - lower) / T
