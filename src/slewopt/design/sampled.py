@@ -19,7 +19,8 @@ import scipy.signal
 from slewopt.loop.sensors import DigitalFilter
 from slewopt.model.modal import ModalModel, hub_rows, with_damping
 
-__all__ = ["SampledStability", "critical_damping", "sampled_loop_stability"]
+__all__ = ["SampledStability", "critical_damping", "sampled_loop_matrices",
+           "sampled_loop_stability", "spectral_margins"]
 
 
 @dataclass(frozen=True)
@@ -52,25 +53,15 @@ class SampledStability:
         return 1.0 - self.spectral_radius
 
 
-def sampled_loop_stability(modal: ModalModel, gains: np.ndarray, sample_rate: float,
-                           rate_filter: DigitalFilter | None = None, *,
-                           delay: bool = False) -> SampledStability:
-    """Spectral radius of the linear sampled loop of law I/II (references do not matter).
+def sampled_loop_matrices(modal: ModalModel, sample_rate: float,
+                          rate_filter: DigitalFilter | None = None, *,
+                          delay: bool = False) -> np.ndarray:
+    """The sampled loop's one-period map, affine in the gains: ``M(g) = M[0] + g1 M[1] +
+    g2 M[2] + g3 M[3]`` (shape (4, N, N)), so many gain sets on one plant cost one matrix
+    exponential (:func:`spectral_margins`).
 
-    Parameters
-    ----------
-    modal : ModalModel
-        The plant.
-    gains : array_like
-        ``[g1, g2, g3]`` (SI).
-    sample_rate : float
-        Control rate [Hz].
-    rate_filter : DigitalFilter, optional
-        Encoder-to-rate filter at ``sample_rate`` (None: the true rate is sampled).
-    delay : bool
-        Apply each command one sample late (computation delay).
+    Parameters are those of :func:`sampled_loop_stability`.
     """
-    g1, g2, g3 = (float(v) for v in gains)
     T = 1.0 / sample_rate
     n = modal.n_states
     aug = np.zeros((n + 1, n + 1))
@@ -90,22 +81,59 @@ def sampled_loop_stability(modal: ModalModel, gains: np.ndarray, sample_rate: fl
     # t_k: u_{k-1} without delay, u_{k-2} with it (the command computed at t_{k-1} starts then).
     N = n + m + 2
     i_p1, i_p2 = n + m, n + m + 1
-    K = np.zeros(N)
-    K[:n] = -(g1 * c_th + g2 * (Df * c_th if rate_filter is not None else c_r) + g3 * c_rq)
-    K[n:n + m] = -g2 * Cf
-    K[i_p2 if delay else i_p1] = -g3 * d_rq
-    applied = np.zeros(N)
-    applied[i_p1] = 1.0
-    u_row = applied if delay else K
-    M = np.zeros((N, N))
+    # K = g1 K1 + g2 K2 + g3 K3
+    Ks = np.zeros((3, N))
+    Ks[0, :n] = -c_th
+    Ks[1, :n] = -(Df * c_th if rate_filter is not None else c_r)
+    Ks[1, n:n + m] = -Cf
+    Ks[2, :n] = -c_rq
+    Ks[2, i_p2 if delay else i_p1] = -d_rq
+    out = np.zeros((4, N, N))
+    M = out[0]
     M[:n, :n] = Phi
-    M[:n] += np.outer(Gam, u_row)
+    if delay:
+        M[:n, i_p1] += Gam
     if m:
         M[n:n + m, :n] = np.outer(Bf, c_th)
         M[n:n + m, n:n + m] = Af
-    M[i_p1] = K
     M[i_p2, i_p1] = 1.0
-    ev = np.linalg.eigvals(M)
+    for j in range(3):
+        if not delay:
+            out[1 + j, :n] = np.outer(Gam, Ks[j])
+        out[1 + j, i_p1] = Ks[j]
+    return out
+
+
+def spectral_margins(matrices: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """``1 -`` spectral radius of the sampled loop for every gain row (shape (n, 3)) on the
+    plant of ``matrices`` (:func:`sampled_loop_matrices`), one batched eigenvalue call."""
+    g = np.atleast_2d(np.asarray(gains, float))
+    M = matrices[0] + np.einsum("pj,jab->pab", g, matrices[1:])
+    return 1.0 - np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+
+
+def sampled_loop_stability(modal: ModalModel, gains: np.ndarray, sample_rate: float,
+                           rate_filter: DigitalFilter | None = None, *,
+                           delay: bool = False) -> SampledStability:
+    """Spectral radius of the linear sampled loop of law I/II (references do not matter).
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The plant.
+    gains : array_like
+        ``[g1, g2, g3]`` (SI).
+    sample_rate : float
+        Control rate [Hz].
+    rate_filter : DigitalFilter, optional
+        Encoder-to-rate filter at ``sample_rate`` (None: the true rate is sampled).
+    delay : bool
+        Apply each command one sample late (computation delay).
+    """
+    g = np.asarray([float(v) for v in gains])
+    T = 1.0 / sample_rate
+    mats = sampled_loop_matrices(modal, sample_rate, rate_filter, delay=delay)
+    ev = np.linalg.eigvals(mats[0] + np.tensordot(g, mats[1:], axes=1))
     i = int(np.argmax(np.abs(ev)))
     return SampledStability(ev, float(np.abs(ev[i])), float(abs(np.angle(ev[i])) / (2 * np.pi * T)))
 

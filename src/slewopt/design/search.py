@@ -12,7 +12,13 @@ For law II the torque shape of the reference, ``alpha`` and ``u_max`` of Eqs 12-
 searched with the gains (:class:`ShapeFamily`): each candidate then flies its own reference. A
 candidate can also be flown on a few perturbed plants at once (``TuningCase.robust_plants``):
 the worst case over them is a robustness metric, an objective and (``Constraints.worst_case``)
-what the constraints are checked on.
+what the constraints are checked on. Or on a fleet of ``K`` plant draws
+(``TuningCase.fleet``, :mod:`slewopt.design.fleet`): the objective is then its sample quantile
+over the draws (``fleet_*`` metrics) and the constraints (``Constraints.fleet``) chance
+constraints, with common random numbers across candidates and generations.
+
+:class:`GainBox` and :class:`Constraints` live in :mod:`slewopt.design.space` (importable from
+here too).
 """
 
 from __future__ import annotations
@@ -24,9 +30,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 
+from slewopt.design.fleet import FLEET_METRICS, Fleet, fly_fleet, sample_quantile
 from slewopt.design.sampled import sampled_loop_stability
+from slewopt.design.space import Constraints, GainBox
 from slewopt.design.sweeps import MU_RATE, mu_max, mu_times, tracking_deltas
-from slewopt.loop.laws import G3_LIMIT, Reference, ReferenceBatch
+from slewopt.loop.laws import Reference, ReferenceBatch
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import LoopConfig, SimulationHistory, simulate_loop
@@ -41,175 +49,13 @@ __all__ = [
     "ShapeFamily",
     "TuningCase",
     "evaluate",
+    "evaluate_draws",
     "evaluate_fixed",
+    "in_sample_fractions",
     "mu_max",
+    "objective_key",
     "tune_gains",
 ]
-
-
-@dataclass(frozen=True)
-class GainBox:
-    """Search bounds, inside the stable region.
-
-    Attributes
-    ----------
-    g1, g2 : tuple of float
-        ``(low, high)`` with ``0 <= low < high`` [SI].
-    g3 : tuple of float or None
-        ``(low, high)`` with ``low >= -4 + margin``; ``None`` fixes ``g3 = 0`` (the experiment's
-        choice, because the gauges are noisy).
-    margin : float
-        Distance kept from the open edge ``g3 = -4``.
-    alpha : tuple of float or None
-        ``(low, high)`` of law II's shaping parameter, ``0 <= low < high < 1/4``; ``None`` keeps
-        the case's reference.
-    u_ref : tuple of float or None
-        ``(low, high)`` of law II's reference torque ``u_max`` [SI], ``0 < low < high``.
-    """
-
-    g1: tuple[float, float]
-    g2: tuple[float, float]
-    g3: tuple[float, float] | None = None
-    margin: float = 0.5
-    alpha: tuple[float, float] | None = None
-    u_ref: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("g1", "g2"):
-            lo, hi = getattr(self, name)
-            if not (0 <= lo < hi and np.isfinite(hi)):
-                raise ValueError(f"{name} bounds = {(lo, hi)!r}: need 0 <= low < high < inf "
-                                 "(the stable region requires g1, g2 >= 0)")
-        if not self.margin > 0:
-            raise ValueError(f"margin = {self.margin!r}: must be > 0 (g3 > -4 is open)")
-        if self.g3 is not None:
-            lo, hi = self.g3
-            if not (lo >= G3_LIMIT + self.margin and lo < hi and np.isfinite(hi)):
-                raise ValueError(f"g3 bounds = {(lo, hi)!r}: need -4 + margin "
-                                 f"({G3_LIMIT + self.margin:g}) <= low < high < inf")
-        if self.alpha is not None:
-            lo, hi = self.alpha
-            if not 0 <= lo < hi < 0.25:
-                raise ValueError(f"alpha bounds = {(lo, hi)!r}: need 0 <= low < high < 0.25 "
-                                 "(Eq 13: the blends must not overlap)")
-        if self.u_ref is not None:
-            lo, hi = self.u_ref
-            if not (0 < lo < hi and np.isfinite(hi)):
-                raise ValueError(f"u_ref bounds = {(lo, hi)!r}: need 0 < low < high < inf")
-
-    @property
-    def searches_shape(self) -> bool:
-        """True if the reference's ``alpha`` or ``u_max`` is searched."""
-        return self.alpha is not None or self.u_ref is not None
-
-    @property
-    def bounds(self) -> list[tuple[float, float]]:
-        """Bounds of the free parameters, in order: g1, g2, [g3], [alpha], [u_ref]."""
-        b = [self.g1, self.g2]
-        return b + [v for v in (self.g3, self.alpha, self.u_ref) if v is not None]
-
-    def gains(self, z: np.ndarray) -> np.ndarray:
-        """Full ``[g1, g2, g3]`` rows from search vectors ``z`` (shape (n, len(bounds)))."""
-        z = np.atleast_2d(z)
-        g3 = z[:, 2] if self.g3 is not None else np.zeros(z.shape[0])
-        return np.column_stack([z[:, 0], z[:, 1], g3])
-
-    def shape(self, z: np.ndarray, alpha: float, u_ref: float) -> np.ndarray:
-        """``[alpha, u_ref]`` rows from search vectors ``z``; the given values where fixed."""
-        z = np.atleast_2d(z)
-        j = 3 if self.g3 is not None else 2
-        a = np.full(z.shape[0], float(alpha))
-        u = np.full(z.shape[0], float(u_ref))
-        if self.alpha is not None:
-            a = z[:, j]
-            j += 1
-        if self.u_ref is not None:
-            u = z[:, j]
-        return np.column_stack([a, u])
-
-    def contains(self, gains: np.ndarray) -> np.ndarray:
-        """Rows of ``gains`` inside the box (and so inside the stable region)."""
-        g = np.atleast_2d(gains)
-        ok = (g[:, 0] >= self.g1[0]) & (g[:, 0] <= self.g1[1])
-        ok &= (g[:, 1] >= self.g2[0]) & (g[:, 1] <= self.g2[1])
-        if self.g3 is None:
-            ok &= g[:, 2] == 0
-        else:
-            ok &= (g[:, 2] >= self.g3[0]) & (g[:, 2] <= self.g3[1])
-        return ok & (g[:, 0] >= 0) & (g[:, 1] >= 0) & (g[:, 2] > G3_LIMIT)
-
-
-@dataclass(frozen=True)
-class Constraints:
-    """Design constraints (SI; ``None`` for none).
-
-    Attributes
-    ----------
-    max_overshoot : float or None
-        [rad].
-    max_settling : float or None
-        [s].
-    max_saturation : float or None
-        Time at the torque limit [s].
-    min_stability_margin : float or None
-        Required ``1 - spectral radius`` of the linear sampled loop.
-    max_mu : float or None
-        Largest allowed ``max_t mu(t)`` of Eq 22 along law II's reference [rad/s] (the
-        half-width of the region near the reference where the Lyapunov argument is silent).
-    worst_case : bool
-        Check overshoot and settling on the worst case over the case's robustness plants
-        (``robust_overshoot``, ``robust_settling_time``) instead of the nominal plant.
-    """
-
-    max_overshoot: float | None = None
-    max_settling: float | None = None
-    max_saturation: float | None = None
-    min_stability_margin: float | None = None
-    max_mu: float | None = None
-    worst_case: bool = False
-
-    def __post_init__(self) -> None:
-        for name in ("max_overshoot", "max_settling", "max_saturation", "min_stability_margin",
-                     "max_mu"):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} = {v!r}: must be a finite number >= 0 (or None)")
-
-    @property
-    def empty(self) -> bool:
-        """True when no bound is given (nothing to check: a validation says so, never
-        "pass")."""
-        return all(getattr(self, name) is None for name in (
-            "max_overshoot", "max_settling", "max_saturation", "min_stability_margin",
-            "max_mu"))
-
-    def violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Relative violation (> 0 violated) of each active constraint, per candidate."""
-        out: dict[str, np.ndarray] = {}
-        if self.worst_case and "robust_settling_time" not in metrics:
-            raise ValueError("worst_case: needs robust_overshoot / robust_settling_time "
-                             "(fly the candidates on TuningCase.robust_plants)")
-        robust = self.worst_case
-        over = metrics["robust_overshoot" if robust else "overshoot"]
-        settle = metrics["robust_settling_time" if robust else "settling_time"]
-        if self.max_overshoot is not None:
-            out["overshoot"] = (over - self.max_overshoot) / max(self.max_overshoot, 1e-12)
-        if self.max_settling is not None:
-            s = np.where(np.isfinite(settle), settle, 1e6)
-            out["settling"] = (s - self.max_settling) / max(self.max_settling, 1e-12)
-        if self.max_saturation is not None:
-            out["saturation"] = (metrics["saturation_time"] - self.max_saturation) / max(
-                self.max_saturation, 1e-3)
-        if self.min_stability_margin is not None:
-            out["sampled stability"] = (self.min_stability_margin - metrics["stability_margin"]
-                                        ) / max(self.min_stability_margin, 1e-12)
-        if self.max_mu is not None:
-            if "mu_max" not in metrics:
-                raise ValueError("max_mu: mu of Eq 22 needs law II's reference (a ShapeFamily "
-                                 "in the TuningCase)")
-            mu = np.where(np.isfinite(metrics["mu_max"]), metrics["mu_max"], 1e6)
-            out["mu"] = (mu - self.max_mu) / max(self.max_mu, 1e-12)
-        return out
 
 
 def _itae(h: SimulationHistory, target: float) -> np.ndarray:
@@ -314,6 +160,12 @@ class TuningCase:
         Law II's reference family (needed to search ``alpha``/``u_max`` and for mu of Eq 22).
     robust_plants : tuple of FrictionPlant
         Perturbed plants every candidate is also flown on (empty: nominal only).
+    fleet : Fleet or None
+        Plant draws every candidate is also flown on: ``fleet_<metric>`` is the sample
+        ``fleet.quantile`` of each metric of :data:`~slewopt.design.fleet.FLEET_METRICS` over
+        them, ``chance_<metric>`` its ``fleet.level`` quantile (for the chance constraints),
+        ``fleet_stability_margin`` the least sampled-loop margin over the draws and the
+        nominal plant.
 
     Every candidate is flown with the same noise realization (``common_noise``: common random
     numbers), so a candidate's metrics do not depend on its place in a batch.
@@ -327,6 +179,7 @@ class TuningCase:
     target: float
     shape: ShapeFamily | None = None
     robust_plants: tuple[FrictionPlant, ...] = ()
+    fleet: Fleet | None = None
 
     def __post_init__(self) -> None:
         prof = getattr(self.reference, "profile", None)
@@ -356,10 +209,26 @@ def _metrics(case: TuningCase, plants: list[FrictionPlant] | FrictionPlant, refe
     return h, m, settle
 
 
+def objective_key(case: TuningCase, objective: str) -> str:
+    """The metric a search on ``case`` minimizes for ``objective``: its fleet quantile
+    (``fleet_<objective>``) when the case has a fleet and the objective depends on the plant,
+    else the objective itself."""
+    return f"fleet_{objective}" if case.fleet is not None and objective in FLEET_METRICS else (
+        objective)
+
+
 def evaluate(case: TuningCase, gains: np.ndarray,
              shapes: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Every metric and objective of a batch of gain rows (shape (n, 3)), each with its own
-    reference shape ``[alpha, u_ref]`` if ``shapes`` is given (law II)."""
+    reference shape ``[alpha, u_ref]`` if ``shapes`` is given (law II); with a fleet also the
+    ``fleet_*`` and ``chance_*`` statistics over its draws."""
+    return evaluate_draws(case, gains, shapes)[0]
+
+
+def evaluate_draws(case: TuningCase, gains: np.ndarray, shapes: np.ndarray | None = None
+                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """:func:`evaluate`, and every fleet metric per candidate and draw (shape (n, K), with
+    ``stability_margin``; empty without a fleet)."""
     gains = np.atleast_2d(gains)
     n = gains.shape[0]
     if shapes is not None:
@@ -404,7 +273,20 @@ def evaluate(case: TuningCase, gains: np.ndarray,
         _, mr, settle_r = _metrics(case, plants, ref_rep, g_rep, x0)
         out["robust_settling_time"] = np.maximum(settle, settle_r.reshape(n, k).max(axis=1))
         out["robust_overshoot"] = np.maximum(m.overshoot, mr.overshoot.reshape(n, k).max(axis=1))
-    return out
+    per: dict[str, np.ndarray] = {}
+    if case.fleet is not None:
+        fl = case.fleet
+        per = fly_fleet(fl, reference, gains, case.config, case.start, case.target)
+        # a run that never settles counts as the run's length, as on the nominal plant
+        per["settling_time"] = np.where(np.isfinite(per["settling_time"]),
+                                        per["settling_time"], case.config.duration)
+        per["stability_margin"] = fl.margins(gains)
+        for name in FLEET_METRICS:
+            out[f"fleet_{name}"] = sample_quantile(per[name], fl.quantile, axis=1)
+        for name in ("overshoot", "settling_time", "saturation_time"):
+            out[f"chance_{name}"] = sample_quantile(per[name], fl.level, axis=1)
+        out["fleet_stability_margin"] = np.minimum(stab, per["stability_margin"].min(axis=1))
+    return out, per
 
 
 @dataclass(frozen=True)
@@ -442,6 +324,12 @@ class SearchResult:
         Every metric of every evaluated point (with ``alpha`` and ``u_ref`` for law II).
     shape : ndarray or None
         The winner's ``[alpha, u_ref]`` (law II), searched or as given.
+    fleet_draws : dict of str to ndarray
+        The winner's metrics on each draw of the search fleet (shape (K,); empty without
+        one), with its ``stability_margin``.
+    fleet_meeting : dict of str to float
+        Per constraint (and ``"all"``), the fraction of the search fleet's draws the winner
+        meets it on (in-sample; empty without a fleet or constraints).
     """
 
     gains: np.ndarray
@@ -458,6 +346,8 @@ class SearchResult:
     options: dict = field(default_factory=dict)
     evaluated_metrics: dict[str, np.ndarray] = field(default_factory=dict)
     shape: np.ndarray | None = None
+    fleet_draws: dict[str, np.ndarray] = field(default_factory=dict)
+    fleet_meeting: dict[str, float] = field(default_factory=dict)
 
     def table(self) -> tuple[list[str], np.ndarray]:
         """Every evaluated point as columns (for CSV): gains, shape, objective, violation,
@@ -496,7 +386,9 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
 
     The population (``popsize`` x number of free gains) is flown as one batch per generation.
     A final local polish is not done: the box's corners are part of the design space and the
-    winner is the best candidate actually simulated.
+    winner is the best candidate actually simulated. With a fleet (``case.fleet``) the
+    objective is its sample quantile over the draws (:func:`objective_key`) and
+    ``constraints`` should be chance constraints (``Constraints(fleet=True)``).
     """
     import time
 
@@ -504,6 +396,7 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     if box.searches_shape and case.shape is None:
         raise ValueError("box searches alpha/u_ref but the case has no ShapeFamily (law II)")
     constraints = constraints or Constraints()
+    key = objective_key(case, objective)
     say = progress or (lambda _m: None)
     log_g: list[np.ndarray] = []
     log_f: list[np.ndarray] = []
@@ -522,12 +415,12 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
         viol = constraints.violations(met)
         worst = np.max(np.column_stack(list(viol.values())), axis=1) if viol else (
             np.full(g.shape[0], -np.inf))
-        f = met[objective]
+        f = met[key]
         log_m.append(met)
         log_g.append(g)
         log_f.append(f)
         log_v.append(worst)
-        say(f"generation {len(log_g)}: {g.shape[0]} candidates, best {objective} "
+        say(f"generation {len(log_g)}: {g.shape[0]} candidates, best {key} "
             f"{np.min(f):.4g}, feasible {int(np.sum(worst <= 0))}")
         return f + penalty * np.maximum(worst, 0.0) * (1.0 + np.abs(f))
 
@@ -545,18 +438,42 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     best = G[i]
     em = {k: np.concatenate([m[k] for m in log_m]) for k in log_m[0]}
     shape = (np.array([em["alpha"][i], em["u_ref"][i]]) if case.shape is not None else None)
-    met = {k: float(v[0]) for k, v in evaluate(
-        case, best[None, :], shape[None, :] if box.searches_shape else None).items()}
+    out, per = evaluate_draws(case, best[None, :], shape[None, :] if box.searches_shape else None)
+    met = {k: float(v[0]) for k, v in out.items()}
     viol = constraints.violations({k: np.array([v]) for k, v in met.items()})
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     return SearchResult(
-        gains=best, objective=objective, value=met[objective], constraints_met=not binding,
+        gains=best, objective=objective, value=met[key], constraints_met=not binding,
         binding=binding, metrics=met, evaluated=G, evaluated_objective=F,
         evaluated_violation=V, evaluations=G.shape[0] + 1,
         seconds=time.perf_counter() - t0,
-        options={"seed": seed, "popsize": popsize, "maxiter": maxiter, "box": box.bounds},
-        evaluated_metrics=em, shape=shape,
+        options={"seed": seed, "popsize": popsize, "maxiter": maxiter, "box": box.bounds,
+                 **_fleet_options(case)},
+        evaluated_metrics=em, shape=shape, fleet_draws={k: v[0] for k, v in per.items()},
+        fleet_meeting=in_sample_fractions(constraints, {k: v[0] for k, v in per.items()}),
     )
+
+
+def _fleet_options(case: TuningCase) -> dict:
+    f = case.fleet
+    return {} if f is None else {"fleet": f.size, "quantile": f.quantile, "chance": f.level}
+
+
+def in_sample_fractions(constraints: Constraints, draws: dict[str, np.ndarray]
+                        ) -> dict[str, float]:
+    """Per constraint (and ``"all"`` at once), the fraction of a design's fleet draws that
+    meet it; ``draws`` holds one value per draw of every fleet metric and
+    ``stability_margin`` (empty: no fleet, no fractions)."""
+    if not draws:
+        return {}
+    plain = dataclasses.replace(constraints, fleet=False, worst_case=False, max_mu=None)
+    viol = plain.violations(draws)
+    if not viol:
+        return {}
+    out = {k: float(np.mean(v <= 0)) for k, v in viol.items()}
+    out["all"] = float(np.mean(np.all(np.column_stack([v <= 0 for v in viol.values()]),
+                                      axis=1)))
+    return out
 
 
 def _check_objective(case: TuningCase, objective: str) -> None:
@@ -580,15 +497,22 @@ def evaluate_fixed(case: TuningCase, gains: np.ndarray, objective: str,
     t0 = time.perf_counter()
     g = np.asarray(gains, float)
     sh = None if shape is None else np.asarray(shape, float)[None, :]
-    met = {k: float(v[0]) for k, v in evaluate(case, g[None, :], sh).items()}
-    viol = (constraints or Constraints()).violations({k: np.array([v]) for k, v in met.items()})
+    out, per = evaluate_draws(case, g[None, :], sh)
+    met = {k: float(v[0]) for k, v in out.items()}
+    constraints = constraints or Constraints()
+    viol = constraints.violations({k: np.array([v]) for k, v in met.items()})
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     worst = max((float(v[0]) for v in viol.values()), default=-np.inf)
-    return SearchResult(gains=g, objective=objective, value=met[objective],
+    key = objective_key(case, objective)
+    draws = {k: v[0] for k, v in per.items()}
+    return SearchResult(gains=g, objective=objective, value=met[key],
                         constraints_met=not binding, binding=binding, metrics=met,
-                        evaluated=g[None, :], evaluated_objective=np.array([met[objective]]),
+                        evaluated=g[None, :], evaluated_objective=np.array([met[key]]),
                         evaluated_violation=np.array([worst]), evaluations=1,
-                        seconds=time.perf_counter() - t0, options={"search": False},
+                        seconds=time.perf_counter() - t0,
+                        options={"search": False, **_fleet_options(case)},
                         evaluated_metrics={k: np.array([v]) for k, v in met.items()},
                         shape=(np.array([met["alpha"], met["u_ref"]]) if "alpha" in met
-                               else None))
+                               else None),
+                        fleet_draws=draws,
+                        fleet_meeting=in_sample_fractions(constraints, draws))

@@ -9,18 +9,21 @@ stays as designed, so every draw also carries its own design-inertia mismatch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from slewopt.design.failures import FailureReport, failure_drivers
+from slewopt.design.fleet import draw_factors, stream
 from slewopt.design.robust import perturbed_problem
-from slewopt.design.search import Constraints
+from slewopt.design.space import Constraints
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import simulate_loop
 from slewopt.model import build_model, truncate
 from slewopt.problem.spec import Problem
+from slewopt.sweep.stats import QuantileEstimate, quantile_interval, wilson
 
 __all__ = ["NO_CONSTRAINTS", "Validation", "draw_problems", "validate_design"]
 
@@ -30,13 +33,11 @@ NO_CONSTRAINTS = "no constraints given"
 
 def draw_problems(problem: Problem, draws: int, seed: int) -> tuple[list[Problem], np.ndarray]:
     """``draws`` perturbed copies of ``problem`` and their factors (draws x 4: stiffness,
-    tip mass, hub inertia, friction)."""
+    tip mass, hub inertia, friction), from the root stream of ``seed`` (a search fleet's draws
+    come from another, :func:`~slewopt.design.fleet.make_fleet`)."""
     if draws < 1:
         raise ValueError(f"draws = {draws!r}: must be >= 1")
-    u = problem.uncertainty
-    rng = np.random.default_rng(seed)
-    half = np.array([u.stiffness, u.tip_mass, u.hub_inertia, u.friction])
-    f = 1.0 + rng.uniform(-1.0, 1.0, size=(draws, 4)) * half
+    f = draw_factors(problem, draws, stream(seed))
     out = [perturbed_problem(problem, row) for row in f]
     return out, f
 
@@ -58,6 +59,8 @@ class Validation:
     verdict : str
         ``"pass"`` if every draw meets every constraint, :data:`NO_CONSTRAINTS` when there is
         none to check (``fraction_meeting`` is then empty), else a sentence saying what fails.
+    meets : dict of str to ndarray of bool
+        Per constraint (and ``"all"``), whether each draw meets it.
     """
 
     draws: int
@@ -65,6 +68,25 @@ class Validation:
     factors: np.ndarray
     fraction_meeting: dict[str, float]
     verdict: str
+    meets: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def meeting_intervals(self, level: float = 0.95) -> dict[str, tuple[float, float, float]]:
+        """Per constraint (and ``"all"``): the fraction of draws meeting it and its Wilson
+        interval at ``level``, ``(fraction, low, high)``."""
+        return {k: (float(np.mean(v)), *wilson(int(np.sum(v)), self.draws, level))
+                for k, v in self.meets.items()}
+
+    def quantile(self, name: str, q: float = 0.95, level: float = 0.95) -> QuantileEstimate:
+        """The ``q``-quantile of metric ``name`` (inverted CDF, as :meth:`percentile`) with its
+        distribution-free order-statistic interval at ``level``."""
+        return quantile_interval(self.metrics[name], q, level)
+
+    def failures(self) -> FailureReport:
+        """Which draws fail all constraints at once, by factor (the weakest corner of the
+        uncertainty box in words; "no draw fails" when none does)."""
+        if "all" not in self.meets:
+            raise ValueError("no constraints were checked, so no draw fails or passes")
+        return failure_drivers(self.factors, ~self.meets["all"])
 
     def percentile(self, name: str, q: float) -> float:
         """``q``-th percentile of metric ``name`` (infinite settling times count as such)."""
@@ -112,13 +134,13 @@ def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int
     viol = constraints.violations({**metrics, "stability_margin": np.ones(draws)})
     if not viol:  # nothing to check is not a pass
         return Validation(draws, metrics, factors, {}, NO_CONSTRAINTS)
-    fraction = {k: float(np.mean(v <= 0)) for k, v in viol.items()}
-    ok = np.all(np.column_stack([v <= 0 for v in viol.values()]), axis=1)
-    fraction["all"] = float(np.mean(ok))
+    meets = {k: v <= 0 for k, v in viol.items()}
+    meets["all"] = np.all(np.column_stack(list(meets.values())), axis=1)
+    fraction = {k: float(np.mean(v)) for k, v in meets.items()}
     if fraction["all"] == 1.0:
         verdict = "pass"
     else:
         worst = min((k for k in viol), key=lambda k: fraction[k])
         verdict = (f"fails in {100 * (1 - fraction['all']):.1f} % of draws; the weakest "
                    f"constraint is {worst} (met in {100 * fraction[worst]:.1f} %)")
-    return Validation(draws, metrics, factors, fraction, verdict)
+    return Validation(draws, metrics, factors, fraction, verdict, meets)
