@@ -21,7 +21,8 @@ def two_mass(tmp_path):
 def test_shape_search_with_mu_bound_and_robust_corners(capsys, tmp_path, two_mass):
     stem = tmp_path / "run"
     code = main(["tune", str(two_mass), "--law", "II", "--tune-alpha", "--tune-umax",
-                 "--umax-range", "0.4,1", "--max-mu", "500", "--robust", "--max-overshoot", "60",
+                 "--ref-umax-range", "0.4,1", "--max-mu", "500", "--robust", "--max-overshoot",
+                 "60",
                  "--draws", "6", "--popsize", "3", "--generations", "2", "--modes", "1",
                  "--json", "--save", str(stem)])
     assert code == 0
@@ -44,9 +45,9 @@ def test_shape_search_with_mu_bound_and_robust_corners(capsys, tmp_path, two_mas
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--law", "I", "--tune-alpha"], "--tune-alpha: only for --law II"),
-    (["--law", "II", "--tune-umax", "--umax-range", "0.5,2"], "HI <= torque_limit = 1"),
+    (["--law", "II", "--tune-umax", "--ref-umax-range", "0.5,2"], "HI <= torque_limit = 1"),
     (["--law", "II", "--worst-case"], "--worst-case: only with --robust"),
-    (["--law", "II", "--umax-range", "0.5,1"], "--umax-range: only with --tune-umax"),
+    (["--law", "II", "--ref-umax-range", "0.5,1"], "--ref-umax-range: only with --tune-umax"),
     (["--law", "II", "--alpha", "0.3"], "--alpha = 0.3: must be in [0, 0.25)"),
 ])
 def test_shape_options_are_refused_where_they_mean_nothing(capsys, two_mass, argv, message):
@@ -84,12 +85,12 @@ def test_problem_file_constraints_apply_unless_overridden(capsys, tmp_path):
 
 def test_a_binding_mu_bound_is_met_by_the_search(capsys, two_mass):
     free = _run_json(capsys, ["tune", str(two_mass), "--law", "II", "--objective",
-                              "maneuver_time", "--tune-umax", "--umax-range", "0.3,1",
+                              "maneuver_time", "--tune-umax", "--ref-umax-range", "0.3,1",
                               "--draws", "2", "--popsize", "4", "--generations", "4",
                               "--modes", "1", "--json"])
     bound = 0.5 * free["metrics"]["mu_max"]
     tight = _run_json(capsys, ["tune", str(two_mass), "--law", "II", "--objective",
-                               "maneuver_time", "--tune-umax", "--umax-range", "0.3,1",
+                               "maneuver_time", "--tune-umax", "--ref-umax-range", "0.3,1",
                                "--max-mu", str(bound), "--draws", "2", "--popsize", "4",
                                "--generations", "4", "--modes", "1", "--json"])
     assert tight["constraints_met"] and tight["metrics"]["mu_max"] <= bound

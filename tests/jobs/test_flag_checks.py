@@ -82,9 +82,15 @@ def test_unstable_gains_are_shown_as_typed_and_name_the_flag(tamu):
     ({"draws": 0}, "--draws = 0: must be an integer >= 1"),
     ({"modes": -1}, "--modes = -1"),
     ({"elements": 0}, "--elements = 0"),
-    ({"umax": -5.0}, "--umax = -5: must be in (0, torque_limit = 400]"),
-    ({"tune_umax": True, "umax_range": "500,600"},
-     "--umax-range = 500,600: need 0 < LO < HI <= torque_limit = 400"),
+    ({"ref_umax": -5.0}, "--ref-umax = -5: must be in (0, torque_limit = 400]"),
+    ({"tune_umax": True, "ref_umax_range": "500,600"},
+     "--ref-umax-range = 500,600: need 0 < LO < HI <= torque_limit = 400"),
+    ({"umax": 300.0}, "the reference's u_max is now ref_umax (--ref-umax)"),
+    ({"fleet": 0}, "--fleet = 0: must be an integer >= 1"),
+    ({"fleet": 4, "quantile": 1.5}, "--quantile = 1.5: must be in (0, 1)"),
+    ({"fleet": 4, "chance": 0.0}, "--chance = 0.0: must be in (0, 1]"),
+    ({"quantile": 0.9}, "--quantile: only with --fleet K"),
+    ({"fleet": 4, "robust": True}, "--robust: not with --fleet"),
 ])
 def test_tune_refuses_bad_numbers_naming_the_flag(tamu, kwargs, words):
     with pytest.raises(ValueError) as exc:

@@ -6,7 +6,7 @@ import sys
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.design.search import OBJECTIVES
-from slewopt.jobs.tuning import tune
+from slewopt.jobs.tuning import TUNE_LAWS, tune
 
 __all__ = ["register", "run"]
 
@@ -16,8 +16,9 @@ def register(sub) -> None:
     p = sub.add_parser("tune", help="search g1, g2 (g3) inside the Lyapunov-stable region, "
                        "then validate over plant errors")
     add_problem_argument(p)
-    p.add_argument("--law", choices=("I", "II"), required=True,
-                   help="I: fixed-point; II: rigid torque-shaped reference (required)")
+    p.add_argument("--law", choices=TUNE_LAWS, required=True,
+                   help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20, the "
+                   "design model's flexible response to the torque shape (required)")
     p.add_argument("--objective", choices=sorted(OBJECTIVES), default=None,
                    help="what to minimize (default: the problem's [tuning] objective, else "
                    "settling_time)")
@@ -41,15 +42,20 @@ def register(sub) -> None:
     p.add_argument("--tune-g3", action="store_true",
                    help="also search g3 (dimensionless) in [-3.5, 4]")
     p.add_argument("--alpha", type=float, default=None,
-                   help="law II: the reference's alpha (default: the problem's)")
-    p.add_argument("--umax", type=float, default=None, metavar="U",
-                   help="law II: the reference's u_max in the problem's torque unit (default: "
-                   "the torque limit); the actuator keeps the problem's torque limit")
+                   help="laws II and exact: the reference's alpha (default: the problem's)")
+    p.add_argument("--ref-umax", type=float, default=None, metavar="U",
+                   help="laws II and exact: the reference's u_max in the problem's torque unit "
+                   "(default: the torque limit); the actuator keeps the problem's torque limit")
+    p.add_argument("--umax", default=None, metavar="U",
+                   help="refused with a message: the reference's u_max is --ref-umax (--umax "
+                   "means the actuator's torque limit, as in simulate)")
+    p.add_argument("--umax-range", default=None, metavar="LO,HI",
+                   help="refused with a message: the old spelling of --ref-umax-range")
     p.add_argument("--tune-alpha", action="store_true",
                    help="law II: also search alpha in [0, 0.24]")
     p.add_argument("--tune-umax", action="store_true",
-                   help="law II: also search the reference's u_max in --umax-range")
-    p.add_argument("--umax-range", default=None, metavar="LO,HI",
+                   help="law II: also search the reference's u_max in --ref-umax-range")
+    p.add_argument("--ref-umax-range", default=None, metavar="LO,HI",
                    help="law II: u_max search range, torque unit (default: 0.5 to 1 x the "
                    "torque limit; never above it)")
     p.add_argument("--max-mu", type=float, default=None, metavar="DEG_S",
@@ -61,8 +67,20 @@ def register(sub) -> None:
                    "(robust_* objectives, Pareto front against robustness)")
     p.add_argument("--worst-case", action="store_true",
                    help="with --robust: check overshoot and settling on the worst corner")
+    p.add_argument("--fleet", type=int, default=None, metavar="K",
+                   help="fly every candidate on K plant draws of [uncertainty] (the same draws "
+                   "and noise for every candidate: common random numbers; never the "
+                   "validation's): minimize the --quantile of the objective over them, each "
+                   "constraint to hold in at least --chance of them (default: nominal plant)")
+    p.add_argument("--quantile", type=float, default=None, metavar="Q",
+                   help="with --fleet: quantile of the objective over the draws, in (0, 1) "
+                   "(default 0.95)")
+    p.add_argument("--chance", type=float, default=None, metavar="P",
+                   help="with --fleet: fraction of the draws each constraint must hold on, in "
+                   "(0, 1] (default: --quantile)")
     p.add_argument("--draws", type=int, default=100, metavar="N",
-                   help="Monte Carlo plant draws of the validation, >= 1 (default 100)")
+                   help="Monte Carlo plant draws of the validation (fresh: never the search's), "
+                   ">= 1 (default 100)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="length of every run [s] (default: experiment.duration); the "
                    "residual vibration energy is measured at its end")
@@ -75,10 +93,11 @@ def register(sub) -> None:
     p.add_argument("--damping", type=float, default=None, metavar="ZETA",
                    help="modal damping of the flexible modes (default: "
                    "experiment.damping_ratio, or the structure's with --ideal)")
-    p.add_argument("--popsize", type=int, default=16,
-                   help="population per free gain, >= 2 (default 16)")
-    p.add_argument("--generations", type=int, default=15,
-                   help="generations of the differential-evolution search, >= 1 (default 15)")
+    p.add_argument("--popsize", type=int, default=None,
+                   help="population per free parameter, >= 2 (default 16; 4 with --fleet)")
+    p.add_argument("--generations", type=int, default=None,
+                   help="generations of the differential-evolution search, >= 1 (default 15; "
+                   "8 with --fleet)")
     p.add_argument("--ideal", action="store_true", help="search in the ideal setting (undamped "
                    "model, exact sensors, no friction or noise; flown as a 2 kHz sampled "
                    "stand-in of the continuous law, batched); the validation is always realistic")
@@ -100,14 +119,20 @@ def run(args) -> int:
     def progress(msg: str) -> None:
         print(f"[tune] {msg}", file=sys.stderr, flush=True)
 
+    for old, new in (("umax", "--ref-umax"), ("umax_range", "--ref-umax-range")):
+        if getattr(args, old) is not None:
+            raise ValueError(f"--{old.replace('_', '-')}: in tune the reference's u_max is "
+                             f"{new}; --umax means the actuator's torque limit (as in slewopt "
+                             "simulate), which tune keeps at the problem's")
     result = tune(load(args), args.law, objective=args.objective,
                   max_overshoot=args.max_overshoot, max_settling=args.max_settling,
                   max_saturation=args.max_saturation, min_margin=args.min_margin,
                   no_constraints=args.no_constraints, g1_max=args.g1_max, g2_max=args.g2_max,
-                  tune_g3=args.tune_g3, alpha=args.alpha, umax=args.umax,
+                  tune_g3=args.tune_g3, alpha=args.alpha, ref_umax=args.ref_umax,
                   tune_alpha=args.tune_alpha, tune_umax=args.tune_umax,
-                  umax_range=args.umax_range, max_mu=args.max_mu, robust=args.robust,
-                  worst_case=args.worst_case, draws=args.draws, duration=args.duration,
+                  ref_umax_range=args.ref_umax_range, max_mu=args.max_mu, robust=args.robust,
+                  worst_case=args.worst_case, fleet=args.fleet, quantile=args.quantile,
+                  chance=args.chance, draws=args.draws, duration=args.duration,
                   seed=args.seed, modes=args.modes, elements=args.elements,
                   damping=args.damping, popsize=args.popsize, generations=args.generations,
                   ideal=args.ideal, gains=args.gains, progress=progress)

@@ -27,8 +27,10 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
 
     ``translation``: the slewed coordinate is a length (gains per m, overshoot in m)."""
     robust = "robust_settling_time" in result.evaluated_metrics
-    fig = Figure(figsize=(21 if robust else 17, 5), layout="constrained")
-    axes = fig.subplots(1, 5 if robust else 4)
+    fleet = "fleet_settling_time" in result.evaluated_metrics
+    n_ax = 4 + int(robust) + int(fleet)
+    fig = Figure(figsize=(4.2 * n_ax + 0.2, 5), layout="constrained")
+    axes = fig.subplots(1, n_ax)
     ax, ax_p, ax_o, ax_s = axes[:4]
     g = result.evaluated * np.array([gain_scale, gain_scale, 1.0])
     f = np.asarray(result.evaluated_objective, float)
@@ -63,6 +65,15 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         _front_panel(axes[4], result, ok, "robust_settling_time",
                      "worst-corner settling time [s]", "Settling time against robustness")
         axes[4].grid(True, alpha=0.3)
+    if fleet:
+        q = result.options.get("quantile", 0.95)
+        ql = f"p{100 * q:g}"
+        _front_panel(axes[-1], result, ok, "fleet_residual_energy",
+                     f"{ql} residual vibration energy over the fleet [J]",
+                     f"Fleet ({result.options.get('fleet')} draws): {ql} settling against {ql} "
+                     "vibration", log=True, first="fleet_settling_time",
+                     xlabel=f"{ql} settling time over the fleet [s]")
+        axes[-1].grid(True, alpha=0.3)
     if validation is not None:
         over = validation.metrics["overshoot"]
         ax_o.hist(over if translation else np.degrees(over), bins=20, color="C0")
@@ -109,17 +120,19 @@ def _settling_hist(ax, validation) -> None:
 
 
 def _front_panel(ax, result, ok: np.ndarray, second: str, ylabel: str, title: str, *,
-                 log: bool = False) -> None:
-    """Feasible points of settling time against ``second``, and their Pareto front."""
-    t_s = result.evaluated_metrics["settling_time"]
+                 log: bool = False, first: str = "settling_time",
+                 xlabel: str = "settling time [s]") -> None:
+    """Feasible points of ``first`` (settling time) against ``second``, and their Pareto
+    front."""
+    t_s = result.evaluated_metrics[first]
     b = result.evaluated_metrics[second]
     ax.scatter(t_s[ok], b[ok], s=10, color="0.6", label="feasible points")
-    front = result.pareto("settling_time", second)
+    front = result.pareto(first, second)
     if front.size:
         ax.plot(t_s[front], b[front], "o-", color="C3", ms=5, label="Pareto front")
     if log:
         ax.set_yscale("log")
-    ax.set(xlabel="settling time [s]", ylabel=ylabel, title=title)
+    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
     ax.legend(fontsize=8)
 
 
