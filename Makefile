@@ -32,6 +32,7 @@ bench: $(BIN)/slewopt
 	$(BIN)/python bench/bench_mintime.py 20
 	$(BIN)/python bench/bench_loop.py
 	$(BIN)/python bench/bench_tune.py --quick
+	$(BIN)/python bench/bench_fleet.py --quick
 	$(BIN)/python bench/bench_sweep.py --mintime 40 --draws 2000 --tiny 100
 
 clean:

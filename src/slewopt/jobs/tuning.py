@@ -316,6 +316,9 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
         Skip the search: evaluate and validate these gains (problem units).
     progress : callable, optional
         Called with a line of progress per generation and stage (e.g. print to stderr).
+    **renamed
+        The old spellings ``umax`` and ``umax_range`` are refused with the new ones
+        (``ref_umax``, ``ref_umax_range``).
 
     Returns
     -------
@@ -456,6 +459,8 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         Length of every run [s] (default: ``experiment.duration``).
     damping : float, optional
         Modal damping (default: ``experiment.damping_ratio``).
+    **renamed
+        The old spelling ``umax`` is refused with the new one (``ref_umax``).
 
     Returns
     -------

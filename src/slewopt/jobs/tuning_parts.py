@@ -326,6 +326,7 @@ def coordinate(d: dict, name: str, units: dict) -> tuple[float, str]:
 
 
 def validation_line(v: dict, units: dict) -> str:
+    """The one-line validation summary (draws, p95 overshoot and settling, verdict)."""
     p95s = "inf" if v["p95_settling_time_s"] is None else f"{v['p95_settling_time_s']:.2f}"
     over, unit = coordinate(v, "p95_overshoot", units)
     return (f"  validation     {v['draws']} draws: p95 overshoot {over:.4g} "
@@ -333,11 +334,13 @@ def validation_line(v: dict, units: dict) -> str:
 
 
 def validation_arrays(val: Validation) -> dict[str, np.ndarray]:
+    """The validation's per-draw arrays (SI): factors and every metric."""
     return {"draw_factors": val.factors,
             **{f"validation_{k}": v for k, v in val.metrics.items()}}
 
 
 def validation_table(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """One column per factor and metric of the validation draws (SI)."""
     f = arrays["draw_factors"]
     cols = {name: f[:, i] for i, name in enumerate(("stiffness_factor", "tip_mass_factor",
                                                     "hub_inertia_factor", "friction_factor"))}
@@ -347,6 +350,8 @@ def validation_table(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def val_problem_and_constraints(base, law, damping, cons: Constraints):
+    """The realistic problem the validation flies and the constraints it checks per draw
+    (the search-only ones dropped)."""
     realistic = with_damping(base, damping)
     return realistic, dataclasses.replace(cons, min_stability_margin=None, max_mu=None,
                                           worst_case=False, fleet=False)
@@ -366,6 +371,8 @@ def constraint_dict(c: Constraints, u) -> dict[str, float]:
 
 def tuning_report(problem, law, objective, res, val, n_plants, val_damping, *,
                   quantile: float = 0.95) -> dict:
+    """What ``slewopt tune --json`` prints: the design, its metrics, the fleet and the
+    validation statistics, the Pareto fronts (display units)."""
     u = problem.units
     r = readout(problem)
     gs = to_display(1.0, u.torque)
