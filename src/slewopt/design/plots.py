@@ -46,12 +46,16 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
     ax.axvline(0, color="k", lw=1.5)
     ax.axhline(0, color="k", lw=1.5)
     per = "m" if translation else "rad"
+    label = result.objective
+    if fleet:
+        label = (f"p{100 * result.options.get('quantile', 0.95):g} of {result.objective} over "
+                 f"{result.options.get('fleet')} draws")
     ax.set(xlabel=f"g1 [{gain_unit}/{per}]", ylabel=f"g2 [{gain_unit} s/{per}]",
-           title=f"Search over the stable region (g1, g2 >= 0)\nobjective: {result.objective}")
+           title=f"Search over the stable region (g1, g2 >= 0)\nobjective: {label}")
     unit = _objective_unit(result.objective)
     if translation:
         unit = unit.replace("rad", "m")
-    cb = fig.colorbar(sc, ax=ax, label=f"{result.objective} [{unit}]" + (" (log)" if norm else ""),
+    cb = fig.colorbar(sc, ax=ax, label=f"{label} [{unit}]" + (" (log)" if norm else ""),
                       location="bottom", shrink=0.9)  # below: clear of the next panel
     if norm is not None:  # four readable ticks, no crowded minor labels
         ticks = np.geomspace(norm.vmin, norm.vmax, 4)

@@ -411,8 +411,8 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
             raise RuntimeError("a candidate left the stable-region box")
         shapes = (box.shape(z, case.shape.alpha, case.shape.u_ref)
                   if box.searches_shape else None)
-        met = evaluate(case, g, shapes)
-        viol = constraints.violations(met)
+        met, per = evaluate_draws(case, g, shapes)
+        viol = constraints.violations(met, per)
         worst = np.max(np.column_stack(list(viol.values())), axis=1) if viol else (
             np.full(g.shape[0], -np.inf))
         f = met[key]
@@ -440,7 +440,7 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     shape = (np.array([em["alpha"][i], em["u_ref"][i]]) if case.shape is not None else None)
     out, per = evaluate_draws(case, best[None, :], shape[None, :] if box.searches_shape else None)
     met = {k: float(v[0]) for k, v in out.items()}
-    viol = constraints.violations({k: np.array([v]) for k, v in met.items()})
+    viol = constraints.violations({k: np.array([v]) for k, v in met.items()}, per)
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     return SearchResult(
         gains=best, objective=objective, value=met[key], constraints_met=not binding,
@@ -500,7 +500,7 @@ def evaluate_fixed(case: TuningCase, gains: np.ndarray, objective: str,
     out, per = evaluate_draws(case, g[None, :], sh)
     met = {k: float(v[0]) for k, v in out.items()}
     constraints = constraints or Constraints()
-    viol = constraints.violations({k: np.array([v]) for k, v in met.items()})
+    viol = constraints.violations({k: np.array([v]) for k, v in met.items()}, per)
     binding = tuple(k for k, v in viol.items() if v[0] > 0)
     worst = max((float(v[0]) for v in viol.values()), default=-np.inf)
     key = objective_key(case, objective)

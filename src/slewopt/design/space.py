@@ -162,8 +162,27 @@ class Constraints:
             "max_overshoot", "max_settling", "max_saturation", "min_stability_margin",
             "max_mu"))
 
-    def violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Relative violation (> 0 violated) of each active constraint, per candidate."""
+    def violations(self, metrics: dict[str, np.ndarray],
+                   draws: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """Relative violation (> 0 violated) of each active constraint, per candidate.
+
+        With ``fleet`` and the candidates' ``draws`` (each metric per candidate and draw,
+        shape (n, K)), a violated chance constraint also adds the fraction of draws beyond its
+        bound, so the search is led towards more draws meeting it even where the quantile
+        sits at the run's length (runs that never settle); the sign, and so feasibility, is
+        that of the quantile's excess alone.
+        """
+        out = self._violations(metrics)
+        if self.fleet and draws:
+            for name, key, bound in (("overshoot", "overshoot", self.max_overshoot),
+                                     ("settling", "settling_time", self.max_settling),
+                                     ("saturation", "saturation_time", self.max_saturation)):
+                if name in out and key in draws:
+                    beyond = np.mean(np.asarray(draws[key]) > bound, axis=-1)
+                    out[name] = np.where(out[name] > 0, out[name] + beyond, out[name])
+        return out
+
+    def _violations(self, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
         if self.worst_case and "robust_settling_time" not in metrics:
             raise ValueError("worst_case: needs robust_overshoot / robust_settling_time "

@@ -174,6 +174,10 @@ class Tuning(JobResult):
                          f"settling {mt['robust_settling_time_s']:.2f} s (of "
                          f"{d['simulations'] // n} plants)")
         status = "met" if d["constraints_met"] else "NOT met: " + ", ".join(d["binding"])
+        if not d["constraints_met"] and not d["given_gains"] and not d.get(
+                "feasible_evaluated", 1):
+            status += (f" (none of the {n - 1} designs searched in the box meets them; this "
+                       "is the least-violating one)")
         if f:
             status += (f" (chance constraints: each in >= {100 * f['chance']:g} % of the "
                        f"{f['draws']} search draws; sampled-loop margin >= "
