@@ -83,6 +83,18 @@ def test_chance_constraint_holds_exactly_when_the_quantile_is_within_the_bound()
         assert chance_met(s, b, p) == counted == (sample_quantile(s, p) <= b)
 
 
+def test_a_violated_chance_constraint_counts_the_draws_beyond_its_bound():
+    c = Constraints(max_settling=8.0, fleet=True)
+    # two designs whose p95 sits at the run's length: the one with more draws settled within
+    # 8 s is less violating; a met constraint is left as the quantile's (negative) margin
+    settle = np.array([[20.0] * 10 + [5.0] * 10, [20.0] * 18 + [5.0] * 2, [5.0] * 20])
+    m = {"chance_overshoot": np.zeros(3),
+         "chance_settling_time": sample_quantile(settle, 0.95, axis=1)}
+    v = c.violations(m, {"settling_time": settle})["settling"]
+    np.testing.assert_allclose(v, [1.5 + 0.5, 1.5 + 0.9, (5.0 - 8.0) / 8.0])
+    np.testing.assert_array_equal(c.violations(m)["settling"], [1.5, 1.5, -0.375])
+
+
 def test_fleet_statistics_are_those_of_each_draw_flown_alone(case):
     _, c = case
     fl = c.fleet
