@@ -20,7 +20,7 @@ ARGS = ["--law", "II", "--fleet", "5", "--quantile", "0.8", "--chance", "0.6", "
 def two_mass(tmp_path_factory):
     text = open("problems/two_mass.toml").read() + (
         "\n[uncertainty]\nstiffness = 0.3\nfriction = 0.5\n\n[experiment]\n"
-        "duration = \"12 s\"\n")
+        "duration = \"12 s\"\ndisturbance_sigma = \"0.02 N\"\n")
     path = tmp_path_factory.mktemp("cli_fleet") / "tm.toml"
     path.write_text(text)
     return path

@@ -28,7 +28,7 @@ from slewopt.loop.simulate import simulate_loop
 def two_mass(tmp_path_factory):
     text = open("problems/two_mass.toml").read() + (
         "\n[uncertainty]\nstiffness = 0.3\nfriction = 0.5\n\n[experiment]\n"
-        "duration = \"12 s\"\n")
+        "duration = \"12 s\"\ndisturbance_sigma = \"0.02 N\"\n")
     path = tmp_path_factory.mktemp("fleet") / "tm.toml"
     path.write_text(text)
     return path
