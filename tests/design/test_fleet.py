@@ -15,7 +15,7 @@ from slewopt.design.sampled import (
     sampled_loop_stability,
     spectral_margins,
 )
-from slewopt.design.search import evaluate, evaluate_draws
+from slewopt.design.search import evaluate, evaluate_draws, meeting_all
 from slewopt.design.space import Constraints
 from slewopt.design.validate import draw_problems
 from slewopt.jobs.inputs import as_problem, with_damping
@@ -93,6 +93,13 @@ def test_a_violated_chance_constraint_counts_the_draws_beyond_its_bound():
     v = c.violations(m, {"settling_time": settle})["settling"]
     np.testing.assert_allclose(v, [1.5 + 0.5, 1.5 + 0.9, (5.0 - 8.0) / 8.0])
     np.testing.assert_array_equal(c.violations(m)["settling"], [1.5, 1.5, -0.375])
+    # all at once, per draw: settled within 8 s and overshoot within 1 on the same draw
+    over = np.tile(np.r_[np.zeros(5), np.full(15, 2.0)], (3, 1))
+    both = Constraints(max_settling=8.0, max_overshoot=1.0, fleet=True)
+    np.testing.assert_allclose(meeting_all(both, {"settling_time": settle,
+                                                  "overshoot": over}), [0.0, 0.0, 0.25])
+    np.testing.assert_allclose(meeting_all(c, {"settling_time": settle,
+                                               "overshoot": over}), [0.5, 0.1, 1.0])
 
 
 def test_fleet_statistics_are_those_of_each_draw_flown_alone(case):

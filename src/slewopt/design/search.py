@@ -52,6 +52,7 @@ __all__ = [
     "evaluate_draws",
     "evaluate_fixed",
     "in_sample_fractions",
+    "meeting_all",
     "mu_max",
     "objective_key",
     "tune_gains",
@@ -413,6 +414,8 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
                   if box.searches_shape else None)
         met, per = evaluate_draws(case, g, shapes)
         viol = constraints.violations(met, per)
+        if per:
+            met["fleet_meeting_all"] = meeting_all(constraints, per)
         worst = np.max(np.column_stack(list(viol.values())), axis=1) if viol else (
             np.full(g.shape[0], -np.inf))
         f = met[key]
@@ -433,10 +436,14 @@ def tune_gains(case: TuningCase, box: GainBox, *, objective: str = "settling_tim
     feasible = V <= 0
     if np.any(feasible):
         i = int(np.flatnonzero(feasible)[np.argmin(F[feasible])])
-    else:
+    em = {k: np.concatenate([m[k] for m in log_m]) for k in log_m[0]}
+    if not np.any(feasible) and "fleet_meeting_all" in em:
+        # the closest design to chance constraints: the most draws meeting all, then the
+        # least worst violation
+        i = int(np.lexsort((V, -em["fleet_meeting_all"]))[0])
+    elif not np.any(feasible):
         i = int(np.argmin(V))  # the closest design: least worst violation
     best = G[i]
-    em = {k: np.concatenate([m[k] for m in log_m]) for k in log_m[0]}
     shape = (np.array([em["alpha"][i], em["u_ref"][i]]) if case.shape is not None else None)
     out, per = evaluate_draws(case, best[None, :], shape[None, :] if box.searches_shape else None)
     met = {k: float(v[0]) for k, v in out.items()}
@@ -471,9 +478,19 @@ def in_sample_fractions(constraints: Constraints, draws: dict[str, np.ndarray]
     if not viol:
         return {}
     out = {k: float(np.mean(v <= 0)) for k, v in viol.items()}
-    out["all"] = float(np.mean(np.all(np.column_stack([v <= 0 for v in viol.values()]),
-                                      axis=1)))
+    out["all"] = float(meeting_all(constraints, draws))
     return out
+
+
+def meeting_all(constraints: Constraints, draws: dict[str, np.ndarray]) -> np.ndarray:
+    """The fraction of the fleet draws (last axis of every array in ``draws``) on which all
+    per-draw constraints hold at once (mu of Eq 22 is a property of the reference, not of a
+    draw, and is left out); 1 when there is none."""
+    plain = dataclasses.replace(constraints, fleet=False, worst_case=False, max_mu=None)
+    viol = plain.violations(draws)
+    if not viol:
+        return np.ones(np.shape(draws["overshoot"])[:-1])
+    return np.mean(np.all(np.stack([v <= 0 for v in viol.values()]), axis=0), axis=-1)
 
 
 def _check_objective(case: TuningCase, objective: str) -> None:

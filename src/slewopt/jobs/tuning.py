@@ -176,8 +176,11 @@ class Tuning(JobResult):
         status = "met" if d["constraints_met"] else "NOT met: " + ", ".join(d["binding"])
         if not d["constraints_met"] and not d["given_gains"] and not d.get(
                 "feasible_evaluated", 1):
+            closest = ("the least-violating one" if not f else
+                       "the one meeting all of them on the most search draws, "
+                       f"{100 * f['fraction_meeting'].get('all', 0.0):.1f} %")
             status += (f" (none of the {n - 1} designs searched in the box meets them; this "
-                       "is the least-violating one)")
+                       f"is {closest})")
         if f:
             status += (f" (chance constraints: each in >= {100 * f['chance']:g} % of the "
                        f"{f['draws']} search draws; sampled-loop margin >= "
