@@ -138,6 +138,7 @@ def failure_drivers(factors: np.ndarray, failed: np.ndarray, *,
     r_out = float(bad[~inside].mean()) if (~inside).any() else float("nan")
     parts = [f"{d.factor.replace('_', ' ')} {d.end} (factor {'>' if d.end == 'high' else '<'} "
              f"{d.threshold:.3g}, rho {d.rho:+.2f})" for d in drivers]
-    sentence = (f"{pct:.1f} % of draws fail, mostly when " + " and ".join(parts)
-                + f": {100 * r_in:.0f} % fail there against {100 * r_out:.0f} % elsewhere")
+    rates = (f": {100 * r_in:.0f} % fail there against {100 * r_out:.0f} % elsewhere"
+             if np.isfinite(r_in) and np.isfinite(r_out) else "")
+    sentence = f"{pct:.1f} % of draws fail, mostly when " + " and ".join(parts) + rates
     return FailureReport(n, k, drivers, tuple(rows), r_in, r_out, sentence)

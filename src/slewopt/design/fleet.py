@@ -26,6 +26,7 @@ import numpy as np
 
 from slewopt.design.robust import perturbed_problem
 from slewopt.design.sampled import sampled_loop_matrices, spectral_margins
+from slewopt.loop.laws import ReferenceBatch
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import LoopConfig, simulate_loop
@@ -173,8 +174,6 @@ def fly_fleet(fleet: Fleet, reference, gains: np.ndarray, config: LoopConfig, st
     Candidate ``i`` on draw ``k`` flies with noise seed ``fleet.noise_seeds[k]``, in chunks of
     :data:`CHUNK` members; a run that never settles has settling time ``inf``.
     """
-    from slewopt.loop.laws import ReferenceBatch
-
     gains = np.atleast_2d(np.asarray(gains, float))
     n, k = gains.shape[0], fleet.size
     total = n * k
