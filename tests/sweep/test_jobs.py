@@ -115,3 +115,20 @@ def test_frontier_task_is_the_frontier_command(write_spec, capsys):
     assert cols["tf_s"][0] > cols["tf_s"][1] > d["tf_bang_bang"]
     assert cols["tf_excess_pct"][1] == pytest.approx(
         100 * (d["points"][1]["tf"] / d["tf_bang_bang"] - 1), rel=1e-12)
+
+
+def test_validate_names_the_references_torque_ref_umax(write_spec):
+    """One meaning per name: ``umax`` is the actuator's limit (simulate); validate's law II
+    reference torque is ``ref_umax``, as ``tune --ref-umax``; the old spelling is refused with
+    the new one, and a reference above the actuator is refused naming ``ref_umax``."""
+    from slewopt.sweep.errors import SweepSpecError
+    from slewopt.sweep.jobs import check_options
+
+    base = {"law": "II", "gains": [3000, 800, 0]}
+    with pytest.raises(SweepSpecError, match=r"options\.umax.*options\.ref_umax"):
+        check_options("validate", {**base, "umax": 300.0})
+    assert check_options("validate", {**base, "ref_umax": 300.0})["ref_umax"] == 300.0
+    assert check_options("simulate", {**base, "umax": 300.0})["umax"] == 300.0
+    _, rec = task_failed(write_spec, "validate", '[options]\nlaw = "II"\ngains = [3000, 800, 0]'
+                         "\nref_umax = 500\n[draws]\ncount = 1\nseed = 0\n")
+    assert "ref_umax = 500" in rec["reason"] and "torque_limit = 400" in rec["reason"]

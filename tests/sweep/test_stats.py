@@ -21,6 +21,10 @@ def test_closed_forms_at_the_edges():
     n, z = 40, norm.ppf(0.975)
     # k = 0: Wilson's upper end is z^2 / (n + z^2); Clopper-Pearson's is 1 - (a/2)^(1/n)
     assert wilson(0, n) == pytest.approx((0.0, z * z / (n + z * z)), abs=1e-15)
+    # k = n mirrors k = 0; the ends that are exactly 0 and 1 read so for any n (not 1 - 1e-16)
+    for m in (1, 7, 1000, 100_000):
+        assert wilson(m, m)[1] == 1.0 and wilson(0, m)[0] == 0.0
+    assert wilson(n, n) == pytest.approx((n / (n + z * z), 1.0), abs=1e-15)
     assert clopper_pearson(0, n) == pytest.approx((0.0, 1 - 0.025 ** (1 / n)), rel=1e-12)
     assert clopper_pearson(n, n) == pytest.approx((0.025 ** (1 / n), 1.0), rel=1e-12)
     lo, hi = wilson(n // 2, n)

@@ -99,7 +99,6 @@ _MODEL = _Opt("str", "fe", choices=MODEL_KINDS)
 _SIM_SHARED = {
     "gains": _Opt("gains", None, nullable=True), "alpha": _Opt("float", None, "alpha",
                                                                 nullable=True),
-    "umax": _Opt("float", None, ">0", nullable=True),
     "duration": _Opt("float", None, ">0", nullable=True),
     "damping": _Opt("float", None, "[0,1)", nullable=True),
 }
@@ -120,6 +119,7 @@ OPTIONS: dict[str, dict[str, _Opt]] = {
                 "alpha": _Opt("float", None, "alpha", nullable=True),
                 "mintime_modes": _Opt("int", 2, ">=-1")},
     "simulate": {"law": _Opt("str", None, choices=LAWS), **_SIM_SHARED,
+                 "umax": _Opt("float", None, ">0", nullable=True),
                  "ideal": _Opt("bool", False), "seed": _Opt("int", 0, ">=0"),
                  "modes": _modes(), "elements": _elements(DEFAULT_ELEMENTS), "model": _MODEL,
                  "band": _Opt("float", 0.02, ">0"),
@@ -127,6 +127,7 @@ OPTIONS: dict[str, dict[str, _Opt]] = {
                  "allow_unstable": _Opt("bool", False), "no_friction": _Opt("bool", False),
                  "open_loop": _Opt("bool", False)},
     "validate": {"law": _Opt("str", None, choices=("I", "II")), **_SIM_SHARED,
+                 "ref_umax": _Opt("float", None, ">0", nullable=True),
                  "modes": _modes(), "elements": _elements(12),
                  "max_overshoot": _Opt("float", None, ">=0", nullable=True),
                  "max_settling": _Opt("float", None, ">0", nullable=True),
@@ -142,11 +143,15 @@ _RULES = {">=0": (lambda v: v >= 0, "must be >= 0"), ">=1": (lambda v: v >= 1, "
 def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
     """The job's options with defaults filled in; a :class:`SweepSpecError` names a bad one.
 
-    Options in the problem's units where they carry one (gains, ``umax``, ``rate_limit``,
-    ``max_overshoot`` ...), as on the command line.
+    Options in the problem's units where they carry one (gains, ``umax``, ``ref_umax``,
+    ``rate_limit``, ``max_overshoot`` ...), as on the command line.
     """
     schema = OPTIONS[job]
     for key in given:
+        if key == "umax" and "ref_umax" in schema:
+            raise SweepSpecError(f"options.{key}", None, f"job {job!r} has no actuator "
+                                 "option; the reference's torque of law II is options.ref_umax "
+                                 "(as `slewopt tune --ref-umax`)")
         if key not in schema:
             raise SweepSpecError(f"options.{key}", None, f"unknown option of job {job!r}; "
                                  f"allowed: {', '.join(schema)}")
@@ -349,13 +354,13 @@ def _validation_inputs(problem: Problem, opts: dict):
         alpha = m.alpha if opts["alpha"] is None else opts["alpha"]
         if not 0 <= alpha < 0.25:
             raise ValueError(f"alpha = {alpha:g}: must be in [0, 0.25)")
-        u_ref = m.torque_limit if opts["umax"] is None else opts["umax"] * k
+        u_ref = m.torque_limit if opts["ref_umax"] is None else opts["ref_umax"] * k
         if not 0 < u_ref <= m.torque_limit * (1 + 1e-12):
-            raise ValueError(f"umax = {opts['umax']:g}: must be in (0, torque_limit = "
+            raise ValueError(f"ref_umax = {opts['ref_umax']:g}: must be in (0, torque_limit = "
                              f"{m.torque_limit / k:g}] (the reference never asks more than the "
                              "actuator)")
     else:
-        used = [f for f in ("alpha", "umax") if opts[f] is not None]
+        used = [f for f in ("alpha", "ref_umax") if opts[f] is not None]
         if used:
             raise ValueError(f"{', '.join(used)}: only for law II (law I has no reference "
                              "torque shape)")
