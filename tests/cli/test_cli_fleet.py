@@ -78,7 +78,7 @@ def test_fleet_report_is_computed_from_the_draws_and_is_deterministic(capsys, tw
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--fleet", "0"], "--fleet = 0: must be an integer >= 1"),
+    (["--fleet", "0"], "--fleet = 0: must be an integer in [1, 1024]"),
     (["--fleet", "4", "--quantile", "1.5"], "--quantile = 1.5: must be in (0, 1)"),
     (["--chance", "0.9"], "--chance: only with --fleet K"),
     (["--umax", "0.5"], "--umax: in tune the reference's u_max is --ref-umax"),

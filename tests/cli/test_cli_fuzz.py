@@ -184,3 +184,63 @@ def test_compare_and_mintime_command_lines_end_cleanly(case):
         assert out == "" and len(lines) == 1, (argv, lines)
         assert any(flag in lines[0] for flag in given_flags), (argv, lines)
         assert "np.float64" not in lines[0] and "Traceback" not in lines[0]
+
+
+# --- tune (a fleet of a few draws, one generation of four candidates) -------------------------
+
+TUNE_FLAGS = {
+    "--fleet": _values(st.integers(1, 3)),
+    "--quantile": _values(st.sampled_from([0.5, 0.9, 0.95, 1.0])),
+    "--chance": _values(st.sampled_from([0.5, 0.9, 1.0])),
+    "--max-overshoot": _values(st.sampled_from([0.01, 0.5])),
+    "--max-settling": _values(st.sampled_from([1.0, 2.5])),
+    "--alpha": _values(st.sampled_from([0.0, 0.1, 0.25])),
+    "--ref-umax": _values(st.sampled_from([0.5, 1.0, 2.0])),
+    "--umax": _values(st.sampled_from([0.5, 1.0])),  # the old spelling: always refused
+    "--seed": _values(st.integers(0, 3)),
+    "--draws": _values(st.integers(1, 4)),
+    "--popsize": _values(st.integers(1, 2)),
+}
+
+
+@st.composite
+def tune_command_lines(draw):
+    argv = ["tune", TWO_MASS, "--law", draw(st.sampled_from(["I", "II"])), "--popsize", "2",
+            "--generations", "1", "--draws", "3", "--duration", "3", "--modes", "1"]
+    chosen = draw(st.lists(st.sampled_from(sorted(TUNE_FLAGS)), min_size=1, max_size=3,
+                           unique=True))
+    tail, bad = [], False
+    for flag in chosen:
+        value = draw(TUNE_FLAGS[flag])
+        bad = bad or value in ALWAYS_BAD or flag == "--umax"
+        tail += [flag] if value is None else [flag, value]
+    if "--chance" in chosen and "--fleet" not in chosen:
+        tail += ["--fleet", "2"]  # a chance without a fleet is refused: test the value instead
+    return [*argv, *tail, "--json"], chosen, bad
+
+
+@settings(max_examples=30, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(tune_command_lines())
+def test_tune_command_lines_end_cleanly(case):
+    argv, given_flags, bad = case
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+            warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse
+            code = exc.code
+    out = out.getvalue()
+    lines = [s for s in err.getvalue().strip().splitlines() if not s.startswith("[tune] ")]
+    assert code in (0, 2), (argv, code, lines)
+    assert not (bad and code == 0), ("an invalid value was accepted", argv)
+    if code == 0:
+        data = json.loads(out, parse_constant=_reject_constant)  # stdout: JSON only
+        assert isinstance(data, dict) and lines == [], (argv, lines)
+        assert data["law"] in ("I", "II") and len(data["gains"]) == 3, argv
+    else:
+        assert out == "" and len(lines) == 1, (argv, lines)
+        assert any(flag in lines[0] for flag in [*given_flags, "--fleet"]), (argv, lines)
+        assert "np.float64" not in lines[0] and "Traceback" not in lines[0]

@@ -70,8 +70,9 @@ def register(sub) -> None:
     p.add_argument("--fleet", type=int, default=None, metavar="K",
                    help="fly every candidate on K plant draws of [uncertainty] (the same draws "
                    "and noise for every candidate: common random numbers; never the "
-                   "validation's): minimize the --quantile of the objective over them, each "
-                   "constraint to hold in at least --chance of them (default: nominal plant)")
+                   "validation's), 1 to 1024: minimize the --quantile of the objective over "
+                   "them, each constraint to hold in at least --chance of them (default: "
+                   "nominal plant)")
     p.add_argument("--quantile", type=float, default=None, metavar="Q",
                    help="with --fleet: quantile of the objective over the draws, in (0, 1) "
                    "(default 0.95)")
@@ -80,7 +81,7 @@ def register(sub) -> None:
                    "(0, 1] (default: --quantile)")
     p.add_argument("--draws", type=int, default=100, metavar="N",
                    help="Monte Carlo plant draws of the validation (fresh: never the search's), "
-                   ">= 1 (default 100)")
+                   "1 to 10000 (default 100; more: slewopt sweep)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="length of every run [s] (default: experiment.duration); the "
                    "residual vibration energy is measured at its end")
@@ -94,9 +95,9 @@ def register(sub) -> None:
                    help="modal damping of the flexible modes (default: "
                    "experiment.damping_ratio, or the structure's with --ideal)")
     p.add_argument("--popsize", type=int, default=None,
-                   help="population per free parameter, >= 2 (default 16; 4 with --fleet)")
+                   help="population per free parameter, 2 to 200 (default 16; 4 with --fleet)")
     p.add_argument("--generations", type=int, default=None,
-                   help="generations of the differential-evolution search, >= 1 (default 15; "
+                   help="generations of the differential-evolution search, 1 to 1000 (default 15; "
                    "8 with --fleet)")
     p.add_argument("--ideal", action="store_true", help="search in the ideal setting (undamped "
                    "model, exact sensors, no friction or noise; flown as a 2 kHz sampled "

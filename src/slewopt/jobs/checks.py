@@ -10,7 +10,8 @@ from collections.abc import Iterator
 from slewopt.model import build_model
 from slewopt.problem.spec import LumpedStructure, Problem
 
-__all__ = ["MAX_ELEMENTS", "check_elements", "check_fraction", "check_int", "check_positive",
+__all__ = ["MAX_DRAWS", "MAX_ELEMENTS", "MAX_FLEET", "MAX_GENERATIONS", "MAX_POPSIZE",
+           "check_draws", "check_elements", "check_fraction", "check_int", "check_positive",
            "fit_modes", "flag_names", "parse_pair", "stable_gains"]
 
 
@@ -68,6 +69,30 @@ MAX_ELEMENTS = 400
 def check_elements(elements) -> int:
     """``--elements`` as an integer in ``[1, MAX_ELEMENTS]``, else ValueError."""
     return check_int(elements, "--elements", 1, MAX_ELEMENTS)
+
+
+MAX_DRAWS = 10_000
+"""Most Monte Carlo draws one ``tune`` / ``validate`` flies (one batch in memory: the loop
+keeps every draw's sampled history); more go through ``slewopt sweep``, in tasks."""
+
+MAX_FLEET = 1024
+"""Most plant draws of a fleet search (every candidate of a generation is flown on each)."""
+
+MAX_POPSIZE = 200
+"""Largest differential-evolution population per free parameter."""
+
+MAX_GENERATIONS = 1000
+"""Most differential-evolution generations."""
+
+
+def check_draws(draws, flag: str = "--draws") -> int:
+    """``--draws`` as an integer in ``[1, MAX_DRAWS]``, else a ValueError that says where more
+    draws go."""
+    try:
+        return check_int(draws, flag, 1, MAX_DRAWS)
+    except ValueError as exc:
+        raise ValueError(f"{exc} (more draws: slewopt sweep with a [draws] table, run in "
+                         "tasks)") from None
 
 
 def fit_modes(problem: Problem, modes: int | None, default: int, elements: int,

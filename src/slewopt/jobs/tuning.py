@@ -27,6 +27,9 @@ from slewopt.design.search import (
 )
 from slewopt.design.validate import Validation, validate_design
 from slewopt.jobs.checks import (
+    MAX_GENERATIONS,
+    MAX_POPSIZE,
+    check_draws,
     check_elements,
     check_int,
     fit_modes,
@@ -350,10 +353,10 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
     generations = (8 if fleet else 15) if generations is None else generations
     elements = check_elements(elements)
     modes = fit_modes(prob, modes, 6, elements)
-    draws = check_int(draws, "--draws", 1)
+    draws = check_draws(draws)
     seed = check_int(seed, "--seed", 0)
-    popsize = check_int(popsize, "--popsize", 2)
-    generations = check_int(generations, "--generations", 1)
+    popsize = check_int(popsize, "--popsize", 2, MAX_POPSIZE)
+    generations = check_int(generations, "--generations", 1, MAX_GENERATIONS)
     if gains is not None:
         search_only = [f for f, on in (("--tune-alpha", tune_alpha), ("--tune-umax", tune_umax),
                                        ("--tune-g3", tune_g3), ("--g1-max", g1_max is not None),
@@ -502,7 +505,7 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         raise ValueError(f"--duration = {duration:g}: must be a finite number > 0 [s]")
     elements = check_elements(elements)
     modes = fit_modes(base, modes, 6, elements)
-    draws = check_int(draws, "--draws", 1)
+    draws = check_draws(draws)
     seed = check_int(seed, "--seed", 0)
     cons = constraints_from(base, law, max_overshoot=max_overshoot, max_settling=max_settling,
                         max_saturation=max_saturation, min_margin=None, max_mu=None,

@@ -13,7 +13,7 @@ from slewopt.design.fleet import make_fleet
 from slewopt.design.robust import corner_factors, perturbed_problem
 from slewopt.design.search import Constraints, ShapeFamily, TuningCase
 from slewopt.design.validate import Validation
-from slewopt.jobs.checks import check_positive, parse_pair
+from slewopt.jobs.checks import MAX_FLEET, check_positive, parse_pair
 from slewopt.jobs.inputs import with_damping
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.plant import FrictionPlant
@@ -145,9 +145,10 @@ def fleet_options(fleet, quantile, chance, *, robust: bool):
             raise ValueError(f"{', '.join(used)}: only with --fleet K (statistics over K plant "
                              "draws)")
         return None, None, None
-    if isinstance(fleet, bool) or not isinstance(fleet, int | np.integer) or fleet < 1:
-        raise ValueError(f"--fleet = {fleet!r}: must be an integer >= 1 (plant draws every "
-                         "candidate is flown on)")
+    if (isinstance(fleet, bool) or not isinstance(fleet, int | np.integer)
+            or not 1 <= fleet <= MAX_FLEET):
+        raise ValueError(f"--fleet = {fleet!r}: must be an integer in [1, {MAX_FLEET}] (plant "
+                         "draws every candidate is flown on)")
     if robust:
         raise ValueError("--robust: not with --fleet (the fleet's draws replace the four "
                          "corners)")
