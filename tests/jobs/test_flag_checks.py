@@ -97,6 +97,9 @@ def test_unstable_gains_are_shown_as_typed_and_name_the_flag(tamu):
     ({"fleet": 4, "chance": 0.0}, "--chance = 0.0: must be in (0, 1]"),
     ({"quantile": 0.9}, "--quantile: only with --fleet K"),
     ({"fleet": 4, "robust": True}, "--robust: not with --fleet"),
+    # a run that never settles is counted at the run's length: a bound there could not fail
+    ({"max_settling": 20.0}, "max_settling) = 20 s: must be below the run's length, 20 s"),
+    ({"max_settling": 5.0, "duration": 4.0}, "= 5 s: must be below the run's length, 4 s"),
 ])
 def test_tune_refuses_bad_numbers_naming_the_flag(tamu, kwargs, words):
     with pytest.raises(ValueError) as exc:

@@ -374,6 +374,14 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
     cons = constraints_from(prob, law, max_overshoot=max_overshoot, max_settling=max_settling,
                         max_saturation=max_saturation, min_margin=min_margin, max_mu=max_mu,
                         no_constraints=no_constraints, worst_case=worst_case, fleet=bool(fleet))
+    run_length = duration if duration is not None else prob.experiment.duration
+    if cons.max_settling is not None and cons.max_settling >= run_length:
+        # the search counts a run that never settles at the run's length: a bound at or
+        # beyond it could never fail, and an unsettled design would read as meeting it
+        raise ValueError(f"--max-settling (or [tuning] max_settling) = {cons.max_settling:g} s: "
+                         "must be below the run's "
+                         f"length, {run_length:g} s (--duration, default experiment.duration), "
+                         "or a run that never settles would meet it")
     objective = objective or prob.tuning.objective
     if objective not in OBJECTIVES:
         raise ValueError(f"--objective = {objective!r}: must be one of "
