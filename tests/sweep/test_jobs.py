@@ -132,3 +132,16 @@ def test_validate_names_the_references_torque_ref_umax(write_spec):
     _, rec = task_failed(write_spec, "validate", '[options]\nlaw = "II"\ngains = [3000, 800, 0]'
                          "\nref_umax = 500\n[draws]\ncount = 1\nseed = 0\n")
     assert "ref_umax = 500" in rec["reason"] and "torque_limit = 400" in rec["reason"]
+
+
+def test_a_validation_with_nothing_to_check_is_no_pass(tmp_path):
+    """No constraints (two_mass has no [tuning]): no ``meets_`` column at all, so the report
+    has no fraction to show as a pass."""
+    spec = tmp_path / "v.toml"
+    spec.write_text(f'problem = "{TWO_MASS}"\njob = "validate"\n[options]\nlaw = "II"\n'
+                    'gains = [0.3, 2.1, 0]\nmodes = 1\nduration = 2.0\n[draws]\ncount = 2\n'
+                    'seed = 0\n', encoding="utf-8")
+    rec = run_task(load_sweep(spec).tasks()[0])
+    assert rec["status"] == "ok", rec["reason"]
+    assert "overshoot_m" in rec["columns"]
+    assert not [c for c in rec["columns"] if c.startswith("meets_")]

@@ -182,6 +182,8 @@ def _print_validation(s: dict) -> None:
                  f"[{f['clopper_pearson'][0]:.5f}, {f['clopper_pearson'][1]:.5f}]"]
                 for name, f in s["fractions"].items()]
         print(table(["constraint", "draws", "fraction", "Wilson", "Clopper-Pearson"], rows))
+    elif s["draws"]:
+        print("  no constraints given: nothing checked (not a pass)")
     if s["quantiles"]:
         print(f"  quantiles with order-statistic {lvl} intervals:")
         rows = []

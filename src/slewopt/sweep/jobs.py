@@ -431,7 +431,8 @@ def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int], *,
     for key, v in viol.items():
         cols[f"meets_{key}"] = v <= 0
         ok &= v <= 0
-    cols["meets_all"] = ok
+    if viol:  # nothing to check is not a pass: no meets_ columns at all
+        cols["meets_all"] = ok
     saved = None
     if histories:
         saved = {"t": hist.t, "draw": np.arange(start, stop), "theta": hist.theta,
