@@ -118,3 +118,15 @@ def test_rate_limited_and_robust_slews_of_a_translation_problem_are_forces():
         assert res.units["u_max"] == "N", res.units
         fig = res.plot()
         assert fig.axes[0].get_ylabel() == "force u [N]"
+
+
+def test_validation_histograms_are_in_the_problems_units(two_mass_cm):
+    """The validation figure of a translation problem bins its length unit (cm for the cm
+    file), not metres x 57.3 under "deg"."""
+    r = slewopt.validate(two_mass_cm, [3, 21, 0], law="II", draws=3, duration=4.0)
+    fig = r.figure()
+    over_cm = 100 * float(r.live.metrics["overshoot"][0])  # SI: m
+    lo, hi = fig.axes[0].get_xlim()
+    assert fig.axes[0].get_xlabel() == "overshoot [cm]"
+    assert over_cm > 1 and lo <= over_cm <= hi < 2 * over_cm
+    assert fig.axes[2].get_xlabel() == "residual vibration energy [mN*cm]"  # the file's

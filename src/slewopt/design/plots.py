@@ -92,18 +92,25 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
     return fig
 
 
-def plot_validation(validation, path=None) -> Figure:
+def plot_validation(validation, path=None, *, position_unit: str = "deg",
+                    energy_unit: str = "J") -> Figure:
     """Histograms of the overshoot, settling time and residual vibration energy over the
-    validation's plant draws."""
+    validation's plant draws, in the problem's units: ``position_unit`` is ``"deg"`` for a
+    rotation (the metrics hold rad) or a length unit for a translation (they hold m);
+    ``energy_unit`` an energy unit (they hold J)."""
+    from slewopt.problem.units import to_display
+
     fig = Figure(figsize=(13, 4), layout="constrained")
     ax_o, ax_s, ax_e = fig.subplots(1, 3)
-    ax_o.hist(np.degrees(validation.metrics["overshoot"]), bins=20, color="C0")
-    ax_o.set(xlabel="overshoot [deg]", ylabel="draws",
+    over = np.asarray(validation.metrics["overshoot"], float)
+    over = np.degrees(over) if position_unit == "deg" else over * to_display(1.0, position_unit)
+    ax_o.hist(over, bins=20, color="C0")
+    ax_o.set(xlabel=f"overshoot [{position_unit}]", ylabel="draws",
              title=f"Validation: {validation.draws} plant draws; {validation.verdict}")
     _settling_hist(ax_s, validation)
-    e = np.asarray(validation.metrics["residual_energy"], float)
+    e = np.asarray(validation.metrics["residual_energy"], float) * to_display(1.0, energy_unit)
     ax_e.hist(e, bins=20, color="C2")
-    ax_e.set(xlabel="residual vibration energy [J]", ylabel="draws")
+    ax_e.set(xlabel=f"residual vibration energy [{energy_unit}]", ylabel="draws")
     for a in (ax_o, ax_s, ax_e):
         a.grid(True, alpha=0.3)
     if path is not None:

@@ -42,6 +42,7 @@ from slewopt.model.modal import ModalModel
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
 __all__ = [
+    "ALL_AS_VALIDATED",
     "OBJECTIVES",
     "Constraints",
     "GainBox",
@@ -479,7 +480,17 @@ def in_sample_fractions(constraints: Constraints, draws: dict[str, np.ndarray]
         return {}
     out = {k: float(np.mean(v <= 0)) for k, v in viol.items()}
     out["all"] = float(meeting_all(constraints, draws))
+    if "sampled stability" in viol:
+        # the fresh-draw validation flies the loop without its sampled-stability check: the
+        # in-sample fraction on the same footing, to set beside it
+        out[ALL_AS_VALIDATED] = float(meeting_all(
+            dataclasses.replace(constraints, min_stability_margin=None), draws))
     return out
+
+
+ALL_AS_VALIDATED = "all but sampled stability"
+"""Key of :func:`in_sample_fractions`: all constraints at once except the sampled-loop
+stability margin (which the fresh-draw validation does not check)."""
 
 
 def meeting_all(constraints: Constraints, draws: dict[str, np.ndarray]) -> np.ndarray:

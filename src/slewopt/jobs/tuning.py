@@ -114,7 +114,9 @@ class ValidationReport(JobResult):
         """Histograms of the overshoot, settling time and residual energy over the draws."""
         from slewopt.design.plots import plot_validation
 
-        return plot_validation(self.live, file)
+        u = self.data["units"]
+        return plot_validation(self.live, file, position_unit=u.get("overshoot", "deg"),
+                               energy_unit=u["residual_energy"])
 
 
 class Tuning(JobResult):

@@ -11,7 +11,7 @@ import numpy as np
 
 from slewopt.design.fleet import make_fleet
 from slewopt.design.robust import corner_factors, perturbed_problem
-from slewopt.design.search import Constraints, ShapeFamily, TuningCase
+from slewopt.design.search import ALL_AS_VALIDATED, Constraints, ShapeFamily, TuningCase
 from slewopt.design.validate import Validation
 from slewopt.jobs.checks import MAX_FLEET, check_positive, parse_pair
 from slewopt.jobs.inputs import with_damping
@@ -296,10 +296,16 @@ def side_by_side(d: dict) -> list[str]:
             [f"residual energy [{u['residual_energy']}]",
              num(d["metrics"]["residual_energy"], ".2e"),
              num(f["residual_energy"], ".2e") if f else "-", ci(oos["residual_energy"], ".2e")]]
+    fin_all = dict(f["fraction_meeting"]) if f else {}
+    if ALL_AS_VALIDATED in fin_all:  # the same constraints on both sides of the "all" row
+        fin_all["all"] = fin_all.pop(ALL_AS_VALIDATED)
     for name, e in oos["fraction_meeting"].items():
-        fin = f["fraction_meeting"].get(name) if f else None
+        fin = fin_all.get(name)
         rows.append([f"meets {name} [%]", "-", "-" if fin is None else f"{100 * fin:.1f}",
                      f"{100 * e['fraction']:.1f} [{100 * e['low']:.1f}, {100 * e['high']:.1f}]"])
+    if "sampled stability" in fin_all and "sampled stability" not in oos["fraction_meeting"]:
+        rows.append(["meets sampled stability [%]", "-",
+                     f"{100 * fin_all['sampled stability']:.1f}", "not checked"])
     head = ["", "nominal", f"{ql} of {f['draws']} search draws" if f else "(no fleet)",
             f"{ql} of {v['draws']} fresh draws [{100 * oos['level']:g} % CI]"]
     return ["  " + line for line in text_table(head, rows).splitlines()]
