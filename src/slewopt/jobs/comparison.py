@@ -20,7 +20,7 @@ from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
 from slewopt.problem.readout import readout
-from slewopt.problem.spec import Problem
+from slewopt.problem.spec import LumpedStructure, Problem
 from slewopt.problem.units import to_display
 from slewopt.references.catalog import design_inertia_sweep, standard_profiles
 from slewopt.references.compare import compare_profiles
@@ -154,7 +154,9 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         k = min(mintime_modes, modes)
         m = prob.maneuver
         small = modal_model(prob, k, model, elements)
-        trouble = time_scales(small, m.angle, m.torque_limit).problem("--mintime-modes")
+        trouble = time_scales(small, m.angle, m.torque_limit).problem(
+            "--mintime-modes",
+            model_hint=model != "exact" and not isinstance(prob.structure, LumpedStructure))
         if trouble:
             opt = None
             notes.append(f"minimum-time ({k} modes) left out: {trouble}")

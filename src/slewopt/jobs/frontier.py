@@ -143,7 +143,7 @@ def frontier(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     per = to_display(1.0, unit)  # SI torque -> problem unit
     given = parse_rates(rates, unit)
     modal = truncate(build_model(prob, elements), modes)
-    trouble = time_scales(modal, m.angle, m.torque_limit).problem()
+    trouble = time_scales(modal, m.angle, m.torque_limit).problem(model_hint=False)
     if trouble:
         raise ValueError(trouble)
     for x in given or ():

@@ -30,7 +30,7 @@ from slewopt.ocp.problem import Dynamics, MinTimeOCP
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.readout import Readout, readout
-from slewopt.problem.spec import DisplayUnits, Problem
+from slewopt.problem.spec import DisplayUnits, LumpedStructure, Problem
 from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
@@ -256,7 +256,8 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
                          "is not supported; drop one of them")
     factors = robust_factors(robust_models, prob) if is_robust else ()
     modal = modal_model(prob, modes, model, elements)
-    trouble = time_scales(modal, m.angle, m.torque_limit).problem()
+    trouble = time_scales(modal, m.angle, m.torque_limit).problem(
+        model_hint=model != "exact" and not isinstance(prob.structure, LumpedStructure))
     if trouble:
         raise ValueError(trouble)
     if rate is not None:

@@ -56,7 +56,7 @@ class TimeScales:
         """``omega_min t_rigid`` (inf for the rigid body)."""
         return float(self.omega[0] * self.tf_rigid) if self.omega.size else math.inf
 
-    def problem(self, modes_flag: str = "--modes") -> str | None:
+    def problem(self, modes_flag: str = "--modes", *, model_hint: bool = True) -> str | None:
         """Why the minimum-time solvers would grind or fail on these time scales, and what to
         try (``None``: within :data:`MAX_FAST_RATIO` and :data:`MIN_SLOW_RATIO`)."""
         n = self.omega.size
@@ -72,8 +72,8 @@ class TimeScales:
                     f"{MAX_FAST_RATIO:.0e} (the highest modeled mode, {w / (2 * math.pi):.4g} Hz, "
                     f"makes {w * tr / (2 * math.pi):.3g} oscillations during the rigid slew time "
                     f"{tr:.4g} s): resolving it would grind for minutes and its certificate is "
-                    f"ill-conditioned; try fewer modes ({fewer}), or --model exact for a "
-                    "beam model")
+                    f"ill-conditioned; try fewer modes ({fewer})"
+                    + (", or --model exact for a beam model" if model_hint else ""))
         if self.slow < MIN_SLOW_RATIO:
             w = self.omega[0]
             est = 6 ** 0.25 * math.sqrt(tr / w)
