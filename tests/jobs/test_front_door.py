@@ -196,3 +196,15 @@ def test_bad_front_door_input_names_the_option(tm):
         slewopt.simulate(42)
     with pytest.raises(ValueError, match=r"--modes = -1: must be an integer >= 0"):
         slewopt.min_time(tm, modes=-1)
+
+
+def test_validate_of_a_fleet_tuning_uses_its_quantile():
+    """``slewopt.validate`` of a fleet-tuned design reports the quantile it was tuned for, and
+    on the same seed the same out-of-sample statistic as the tuning's own validation."""
+    tuned = slewopt.tune(TAMU, "II", fleet=3, quantile=0.5, modes=2, draws=8,
+                         gains=[3000, 800, 0])
+    again = slewopt.validate(TAMU, tuned, draws=8, modes=2)
+    a = tuned.data["validation"]["out_of_sample"]
+    b = again.data["validation"]["out_of_sample"]
+    assert a["quantile"] == b["quantile"] == 0.5
+    assert a["settling_time_s"] == b["settling_time_s"]

@@ -530,7 +530,14 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
          "modes": modes, "elements": elements,
          "validation_damping_ratio": realistic.structure.damping_ratio,
          "constraints": constraint_dict(vcons, u),
-         "validation": validation_dict(val, readout(base)),
+         # a fleet tuning's validation states its quantile, as slewopt tune printed it
+         "validation": validation_dict(val, readout(base), _tuned_quantile(design)),
          "coordinate": "rotation" if readout(base).rotation else "translation",
          "units": units_of(readout(base))}
     return ValidationReport(d, validation_arrays(val), val)
+
+
+def _tuned_quantile(design) -> float:
+    """The quantile a fleet-tuned design was tuned for (0.95 otherwise)."""
+    fleet = design.data.get("fleet") if isinstance(design, Tuning) else None
+    return float(fleet["quantile"]) if fleet else 0.95
