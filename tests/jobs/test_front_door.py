@@ -208,3 +208,11 @@ def test_validate_of_a_fleet_tuning_uses_its_quantile():
     b = again.data["validation"]["out_of_sample"]
     assert a["quantile"] == b["quantile"] == 0.5
     assert a["settling_time_s"] == b["settling_time_s"]
+
+
+def test_a_design_only_objective_is_not_called_a_fleet_quantile():
+    """t_f of the reference is the same on every draw: the summary does not call it a p95."""
+    t = slewopt.tune(TAMU, "II", fleet=2, objective="maneuver_time", tune_umax=True, modes=2,
+                     popsize=2, generations=1, draws=2)
+    head = t.summary().splitlines()[0]
+    assert "tuned for maneuver_time (a property of the design" in head and "p95" not in head

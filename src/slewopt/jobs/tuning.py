@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from slewopt._io import atomic_write
+from slewopt.design.fleet import FLEET_METRICS
 from slewopt.design.search import (
     OBJECTIVES,
     GainBox,
@@ -146,8 +147,10 @@ class Tuning(JobResult):
         u = d["units"]
         f = d.get("fleet")
         obj = d["objective"]["name"]
-        if f:
+        if f and obj in FLEET_METRICS:  # the others are the design's alone (t_f, mu)
             obj = f"the {q_label(f['quantile'])} of {obj} over {f['draws']} plant draws"
+        elif f:
+            obj = f"{obj} (a property of the design: the same on every plant draw)"
         what = "given gains" if d["given_gains"] else f"tuned for {obj}"
         n = d["evaluations"]
         sims = (f"{n} simulations" if d["simulations"] == n else
