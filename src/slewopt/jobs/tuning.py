@@ -170,8 +170,11 @@ class Tuning(JobResult):
                          f"{u['u_max']}, t_f {mt['maneuver_time_s']:.3f} s, max mu "
                          f"{mu:.3f} {mu_u}")
         over, over_u = coordinate(mt, "overshoot", u)
+        settle = mt["settling_time_s"]
+        settle = ("not settled in the run" if settle >= d["duration_s"]
+                  else f"{settle:.2f} s")  # the search counts an unsettled run at its length
         lines.append(f"  nominal        overshoot {over:.4g} {over_u}, settling "
-                     f"{mt['settling_time_s']:.2f} s, sampled-loop margin "
+                     f"{settle}, sampled-loop margin "
                      f"{mt['stability_margin']:.4f}")
         lines.append(f"  vibration      residual energy at {d['duration_s']:g} s "
                      f"{mt['residual_energy']:.3e} {u['residual_energy']}, p95 over the draws "

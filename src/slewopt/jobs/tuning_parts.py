@@ -289,10 +289,13 @@ def side_by_side(d: dict) -> list[str]:
     def ci(e, fmt):
         return f"{num(e['value'], fmt)} [{num(e['low'], fmt)}, {num(e['high'], fmt)}]"
 
+    def settle(x):  # the search counts a run that never settles at the run's length
+        return "inf" if x is None or x >= d["duration_s"] else format(x, ".2f")
+
     rows = [[f"overshoot [{unit}]", num(over_n, ".3g"), num(over_f, ".3g") if f else "-",
              ci(over_v, ".3g")],
-            ["settling [s]", num(d["metrics"]["settling_time_s"], ".2f"),
-             num(f["settling_time_s"], ".2f") if f else "-", ci(oos["settling_time_s"], ".2f")],
+            ["settling [s]", settle(d["metrics"]["settling_time_s"]),
+             settle(f["settling_time_s"]) if f else "-", ci(oos["settling_time_s"], ".2f")],
             [f"residual energy [{u['residual_energy']}]",
              num(d["metrics"]["residual_energy"], ".2e"),
              num(f["residual_energy"], ".2e") if f else "-", ci(oos["residual_energy"], ".2e")]]
