@@ -4,6 +4,7 @@ the reference's ``--ref-umax`` (``--umax`` refused with the new spelling)."""
 
 import itertools
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -98,3 +99,19 @@ def test_exact_law_gains_are_tuned_with_the_given_shape(capsys, two_mass):
                        "--modes", "1", "--json"])
     assert d["law"] == "exact" and (d["alpha"], d["u_max"]) == (0.1, 0.8)
     assert d["validation"]["draws"] == 4
+
+
+def test_an_unsettled_design_reads_inf_in_every_column(capsys):
+    """A run that never settles: 'not settled' nominally and inf in the search and fresh
+    columns (never the run's length in two of them); stability in its own row."""
+    from slewopt.cli.main import main
+
+    two_mass = str(Path(__file__).resolve().parents[2] / "problems" / "two_mass.toml")
+    assert main(["tune", two_mass, "--law", "I", "--gains", "0.3,2.1,0", "--fleet", "2",
+                 "--max-settling", "15", "--draws", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "settling not settled in the run" in out
+    row = next(line for line in out.splitlines() if "settling [s]" in line)
+    assert row.split()[2:5] == ["inf", "inf", "inf"], row
+    assert "meets sampled stability [%]" in out and "not checked" in out
+    assert "constraints    NOT met: settling" in out

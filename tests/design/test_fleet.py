@@ -192,3 +192,18 @@ def test_failing_draws_are_described_by_the_factors_behind_them():
     # failures unrelated to the factors have no driver
     noise = failure_drivers(f, rng.uniform(size=2000) < 0.2)
     assert noise.drivers == () and "no factor" in noise.sentence
+
+
+def test_in_sample_all_on_the_validations_footing():
+    """The in-sample "all" beside the fresh draws' leaves out the sampled-stability check,
+    which the validation does not make; the search's own "all" keeps it."""
+    from slewopt.design.search import ALL_AS_VALIDATED, in_sample_fractions
+    from slewopt.design.space import Constraints
+
+    cons = Constraints(max_overshoot=1.0, min_stability_margin=1e-3)
+    draws = {"overshoot": np.array([0.5, 0.5, 2.0, 0.5]),
+             "settling_time": np.ones(4), "saturation_time": np.zeros(4),
+             "stability_margin": np.array([0.01, -0.1, 0.01, 0.01])}
+    f = in_sample_fractions(cons, draws)
+    assert f["overshoot"] == 0.75 and f["sampled stability"] == 0.75
+    assert f["all"] == 0.5 and f[ALL_AS_VALIDATED] == 0.75
