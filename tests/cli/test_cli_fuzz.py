@@ -83,31 +83,46 @@ def _reject_constant(name):
     raise ValueError(f"non-finite JSON constant {name}")
 
 
+
+def _run(argv, stage=None):
+    """Exit code, stdout and stderr lines of one command line (lines starting with
+    ``[stage] `` are progress and left out); warnings are errors (an overflow warning is a
+    wrong run, not a result)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+            warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse
+            code = exc.code
+    lines = err.getvalue().strip().splitlines()
+    if stage is not None:
+        lines = [s for s in lines if not s.startswith(f"[{stage}] ")]
+    return code, out.getvalue(), lines
+
+
+def _outcome(argv, given_flags, bad, code, out, lines):
+    """Exit 0 with one JSON object on stdout and nothing on stderr (returned), or exit 2 with
+    one stderr line naming a given flag (``None``); never an invalid value accepted."""
+    assert code in (0, 2), (argv, code, lines)
+    assert not (bad and code == 0), ("an invalid value was accepted", argv)
+    if code == 0:
+        data = json.loads(out, parse_constant=_reject_constant)  # stdout: JSON only
+        assert isinstance(data, dict) and lines == [], (argv, lines)
+        return data
+    assert out == "" and len(lines) == 1, (argv, lines)
+    assert any(flag in lines[0] for flag in given_flags), (argv, lines)
+    assert "np.float64" not in lines[0] and "Traceback" not in lines[0]
+    return None
+
 @settings(max_examples=300, derandomize=True, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(command_lines())
 def test_command_lines_end_cleanly(case):
     argv, given_flags, bad = case
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
-            warnings.catch_warnings():
-        warnings.simplefilter("error")  # an overflow warning is a wrong run, not a result
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse
-            code = exc.code
-    out, err = out.getvalue(), err.getvalue()
-    assert code in (0, 2), (argv, code, err)
-    assert not (bad and code == 0), ("an invalid value was accepted", argv)
-    if code == 0:
-        data = json.loads(out, parse_constant=_reject_constant)
-        assert isinstance(data, dict) and _finite(data), argv
-        assert err == "", (argv, err)
-    else:
-        lines = err.strip().splitlines()
-        assert len(lines) == 1, (argv, err)
-        assert any(flag in lines[0] for flag in given_flags), (argv, err)
-        assert "np.float64" not in lines[0] and "Traceback" not in err
+    data = _outcome(argv, given_flags, bad, *_run(argv))
+    assert data is None or _finite(data), argv
 
 
 # --- compare and mintime (cheap settings; their stage lines go to stderr) ---------------------
@@ -163,27 +178,11 @@ def solver_command_lines(draw):
 @given(solver_command_lines())
 def test_compare_and_mintime_command_lines_end_cleanly(case):
     argv, given_flags, bad, kind = case
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
-            warnings.catch_warnings():
-        warnings.simplefilter("error")
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse
-            code = exc.code
-    out = out.getvalue()
-    lines = [s for s in err.getvalue().strip().splitlines() if not s.startswith(f"[{kind}] ")]
-    assert code in (0, 2), (argv, code, lines)
-    assert not (bad and code == 0), ("an invalid value was accepted", argv)
-    if code == 0:
-        data = json.loads(out, parse_constant=_reject_constant)  # stdout: JSON only
-        assert isinstance(data, dict) and _finite(data) and lines == [], (argv, lines)
+    data = _outcome(argv, given_flags, bad, *_run(argv, kind))
+    if data is not None:
+        assert _finite(data), argv
         if kind == "mintime":
             assert data["tf"] >= data["tf_rigid"] * (1 - 1e-9)  # never below the lower bound
-    else:
-        assert out == "" and len(lines) == 1, (argv, lines)
-        assert any(flag in lines[0] for flag in given_flags), (argv, lines)
-        assert "np.float64" not in lines[0] and "Traceback" not in lines[0]
 
 
 # --- tune (a fleet of a few draws, one generation of four candidates) -------------------------
@@ -224,23 +223,7 @@ def tune_command_lines(draw):
 @given(tune_command_lines())
 def test_tune_command_lines_end_cleanly(case):
     argv, given_flags, bad = case
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
-            warnings.catch_warnings():
-        warnings.simplefilter("error")
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse
-            code = exc.code
-    out = out.getvalue()
-    lines = [s for s in err.getvalue().strip().splitlines() if not s.startswith("[tune] ")]
-    assert code in (0, 2), (argv, code, lines)
-    assert not (bad and code == 0), ("an invalid value was accepted", argv)
-    if code == 0:
-        data = json.loads(out, parse_constant=_reject_constant)  # stdout: JSON only
-        assert isinstance(data, dict) and lines == [], (argv, lines)
+    # a --chance drawn alone comes with --fleet 2 (see tune_command_lines): it may be named
+    data = _outcome(argv, [*given_flags, "--fleet"], bad, *_run(argv, "tune"))
+    if data is not None:
         assert data["law"] in ("I", "II") and len(data["gains"]) == 3, argv
-    else:
-        assert out == "" and len(lines) == 1, (argv, lines)
-        assert any(flag in lines[0] for flag in [*given_flags, "--fleet"]), (argv, lines)
-        assert "np.float64" not in lines[0] and "Traceback" not in lines[0]

@@ -24,13 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slewopt.design.robust import perturbed_problem
+from slewopt.design.robust import perturbed_plant
 from slewopt.design.sampled import sampled_loop_matrices, spectral_margins
 from slewopt.loop.laws import ReferenceBatch
 from slewopt.loop.metrics import slew_metrics
 from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import LoopConfig, simulate_loop
-from slewopt.model import build_model, truncate
 from slewopt.problem.spec import Problem
 
 __all__ = ["CHUNK", "FLEET_METRICS", "FLEET_STREAM", "Fleet", "chance_met", "draw_factors",
@@ -155,13 +154,11 @@ def make_fleet(problem: Problem, draws: int, seed: int, config: LoopConfig, *,
     seeds = tuple(int(s) for s in rng.integers(0, 2**62, size=factors.shape[0]))
     plants, x0, mats = [], [], []
     for row in factors:
-        p = perturbed_problem(problem, row)
-        modal = truncate(build_model(p, n_elements), n_flexible)
-        e = p.experiment
-        plants.append(FrictionPlant(modal, 0.0 if ideal else e.friction_coulomb,
-                                    0.0 if ideal else e.friction_viscous))
-        x0.append(modal.rest_state(problem.maneuver.start))
-        mats.append(sampled_loop_matrices(modal, config.sample_rate, config.sensors.rate))
+        plant = perturbed_plant(problem, row, n_elements, n_flexible, ideal=ideal)
+        plants.append(plant)
+        x0.append(plant.modal.rest_state(problem.maneuver.start))
+        mats.append(sampled_loop_matrices(plant.modal, config.sample_rate,
+                                          config.sensors.rate))
     return Fleet(tuple(plants), np.array(x0), factors, seeds, quantile, chance,
                  np.array(mats))
 

@@ -12,9 +12,11 @@ import dataclasses
 
 import numpy as np
 
+from slewopt.loop.plant import FrictionPlant
+from slewopt.model import build_model, truncate
 from slewopt.problem.spec import HubBeamStructure, LumpedStructure, Problem
 
-__all__ = ["FACTOR_NAMES", "corner_factors", "perturbed_problem"]
+__all__ = ["FACTOR_NAMES", "corner_factors", "perturbed_plant", "perturbed_problem"]
 
 #: The order of the factors everywhere (validation draws, corners).
 FACTOR_NAMES = ("stiffness", "tip_mass", "hub_inertia", "friction")
@@ -41,6 +43,34 @@ def perturbed_problem(problem: Problem, factors: np.ndarray) -> Problem:
     exp = dataclasses.replace(e, friction_coulomb=e.friction_coulomb * ff,
                               friction_viscous=e.friction_viscous * ff)
     return dataclasses.replace(problem, structure=s2, experiment=exp)
+
+
+def perturbed_plant(problem: Problem, factors: np.ndarray, n_elements: int, n_flexible: int,
+                    *, ideal: bool = False) -> FrictionPlant:
+    """The realistic plant of :func:`perturbed_problem`: its finite-element model truncated to
+    ``n_flexible`` modes, with its own bearing friction (none when ``ideal``).
+
+    Parameters
+    ----------
+    problem : Problem
+        The nominal problem.
+    factors : ndarray, shape (4,)
+        Stiffness, tip-mass, hub-inertia and friction factors.
+    n_elements, n_flexible : int
+        Finite elements per beam and flexible modes kept.
+    ideal : bool
+        Drop the bearing friction (the ideal setting).
+
+    Returns
+    -------
+    FrictionPlant
+        The perturbed plant; its rest state is ``plant.modal.rest_state(angle)``.
+    """
+    p = perturbed_problem(problem, factors)
+    modal = truncate(build_model(p, n_elements), n_flexible)
+    e = p.experiment
+    return FrictionPlant(modal, 0.0 if ideal else e.friction_coulomb,
+                         0.0 if ideal else e.friction_viscous)
 
 
 def corner_factors(problem: Problem) -> np.ndarray:

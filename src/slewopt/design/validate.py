@@ -15,17 +15,17 @@ import numpy as np
 
 from slewopt.design.failures import FailureReport, failure_drivers
 from slewopt.design.fleet import draw_factors, stream
-from slewopt.design.robust import perturbed_problem
+from slewopt.design.robust import perturbed_plant, perturbed_problem
 from slewopt.design.space import Constraints
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
-from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import simulate_loop
 from slewopt.model import build_model, truncate
 from slewopt.problem.spec import Problem
 from slewopt.sweep.stats import QuantileEstimate, quantile_interval, wilson
 
-__all__ = ["NO_CONSTRAINTS", "Validation", "draw_problems", "validate_design"]
+__all__ = ["NO_CONSTRAINTS", "Validation", "draw_problems", "validate_design",
+           "validation_factors"]
 
 NO_CONSTRAINTS = "no constraints given"
 """The verdict of a validation with nothing to check (never a "pass")."""
@@ -35,11 +35,16 @@ def draw_problems(problem: Problem, draws: int, seed: int) -> tuple[list[Problem
     """``draws`` perturbed copies of ``problem`` and their factors (draws x 4: stiffness,
     tip mass, hub inertia, friction), from the root stream of ``seed`` (a search fleet's draws
     come from another, :func:`~slewopt.design.fleet.make_fleet`)."""
+    f = validation_factors(problem, draws, seed)
+    return [perturbed_problem(problem, row) for row in f], f
+
+
+def validation_factors(problem: Problem, draws: int, seed: int) -> np.ndarray:
+    """The factors of :func:`draw_problems` alone (draws x 4), without building the
+    problems."""
     if draws < 1:
         raise ValueError(f"draws = {draws!r}: must be >= 1")
-    f = draw_factors(problem, draws, stream(seed))
-    out = [perturbed_problem(problem, row) for row in f]
-    return out, f
+    return draw_factors(problem, draws, stream(seed))
 
 
 @dataclass(frozen=True)
@@ -108,16 +113,12 @@ def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int
     ``alpha`` and ``u_ref`` set law II's torque-shaped reference (default: the problem's alpha
     and torque limit); the actuator always saturates at the problem's torque limit.
     """
-    problems, factors = draw_problems(problem, draws, seed)
+    factors = validation_factors(problem, draws, seed)
     config = loop_config(problem, seed=seed, duration=duration)
     nominal = truncate(build_model(problem, n_elements), n_flexible)
     ref = make_reference(problem, nominal, law, config, alpha=alpha, u_max=u_ref)
-    plants, x0 = [], []
-    for p in problems:
-        modal = truncate(build_model(p, n_elements), n_flexible)
-        e = p.experiment
-        plants.append(FrictionPlant(modal, e.friction_coulomb, e.friction_viscous))
-        x0.append(modal.rest_state(problem.maneuver.start))
+    plants = [perturbed_plant(problem, row, n_elements, n_flexible) for row in factors]
+    x0 = [plant.modal.rest_state(problem.maneuver.start) for plant in plants]
     hist = simulate_loop(plants, ref, np.asarray(gains, float), np.array(x0), config,
                          store_outputs=False)
     m = problem.maneuver

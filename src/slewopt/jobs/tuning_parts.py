@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 
 from slewopt.design.fleet import make_fleet
-from slewopt.design.robust import corner_factors, perturbed_problem
+from slewopt.design.robust import corner_factors, perturbed_plant
 from slewopt.design.search import ALL_AS_VALIDATED, Constraints, ShapeFamily, TuningCase
 from slewopt.design.validate import Validation
 from slewopt.jobs.checks import MAX_FLEET, check_positive, parse_pair
@@ -181,12 +181,8 @@ def tuning_case(problem, law, modes, elements, seed, duration, alpha, u_ref, *, 
                             alpha, u_ref, model=paper)
     corners: list[FrictionPlant] = []
     if robust:
-        for f in corner_factors(problem):
-            p = perturbed_problem(problem, f)
-            cm = truncate(build_model(p, elements), modes)
-            pe = p.experiment
-            corners.append(FrictionPlant(cm, 0.0 if ideal else pe.friction_coulomb,
-                                         0.0 if ideal else pe.friction_viscous))
+        corners = [perturbed_plant(problem, f, elements, modes, ideal=ideal)
+                   for f in corner_factors(problem)]
     drawn = None if fleet is None else make_fleet(
         problem, fleet, seed, config, n_flexible=modes, n_elements=elements, ideal=ideal,
         quantile=quantile, chance=chance)

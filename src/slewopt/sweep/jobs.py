@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from slewopt.design.robust import FACTOR_NAMES, perturbed_problem
+from slewopt.design.robust import FACTOR_NAMES, perturbed_plant
 from slewopt.design.search import Constraints
 from slewopt.jobs import compare, frontier, min_time, simulate
 from slewopt.jobs.checks import (
@@ -47,7 +47,6 @@ from slewopt.jobs.inputs import (
 )
 from slewopt.loop.experiment import LAWS, loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
-from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import simulate_loop
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, build_model, modal_model, truncate
 from slewopt.model.frequencies import compare_frequencies
@@ -404,11 +403,8 @@ def job_validate(problem: Problem, opts: dict, draws: tuple[int, int, int], *,
     m = problem.maneuver
     plants, x0 = [], []
     for f in factors:
-        p = perturbed_problem(problem, f)
-        modal = truncate(build_model(p, ne), nf)
-        plants.append(FrictionPlant(modal, p.experiment.friction_coulomb,
-                                    p.experiment.friction_viscous))
-        x0.append(modal.rest_state(m.start))
+        plants.append(perturbed_plant(problem, f, ne, nf))
+        x0.append(plants[-1].modal.rest_state(m.start))
     hist = simulate_loop(plants, ref, gains, np.array(x0), config, store_outputs=False)
     met = slew_metrics(hist, nominal, m.start, m.final, u_max=config.u_max)
     energy = np.array([pl.modal.vibration_energy(x)
