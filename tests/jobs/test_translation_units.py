@@ -130,3 +130,13 @@ def test_validation_histograms_are_in_the_problems_units(two_mass_cm):
     assert fig.axes[0].get_xlabel() == "overshoot [cm]"
     assert over_cm > 1 and lo <= over_cm <= hi < 2 * over_cm
     assert fig.axes[2].get_xlabel() == "residual vibration energy [mN*cm]"  # the file's
+
+
+def test_tune_figure_energies_in_the_files_unit(two_mass_cm):
+    """The search figure's vibration axes (nominal and fleet Pareto panels) are in the file's
+    energy unit, as the printed report is, not in J."""
+    t = slewopt.tune(two_mass_cm, "II", gains=[3, 21, 0], fleet=2, draws=2, duration=4.0)
+    labels = [a.get_ylabel() for a in t.figure().axes]
+    assert "residual vibration energy [mN*cm]" in labels
+    assert "p95 residual vibration energy [mN*cm]" in labels
+    assert not any("[J]" in s for s in labels)

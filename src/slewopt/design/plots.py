@@ -21,11 +21,16 @@ def _objective_unit(name: str) -> str:
 
 
 def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
-                gain_unit: str = "N*m", translation: bool = False) -> Figure:
+                gain_unit: str = "N*m", translation: bool = False,
+                energy_unit: str = "J") -> Figure:
     """Every evaluated (g1, g2) coloured by the objective (infeasible ones hollow), the stable
     region's edges, the winner; and histograms of the validation metrics.
 
-    ``translation``: the slewed coordinate is a length (gains per m, overshoot in m)."""
+    ``translation``: the slewed coordinate is a length (gains per m, overshoot in m);
+    ``energy_unit``: the unit the residual vibration energies are drawn in (the problem's)."""
+    from slewopt.problem.units import to_display
+
+    e_scale = to_display(1.0, energy_unit)
     robust = "robust_settling_time" in result.evaluated_metrics
     fleet = "fleet_settling_time" in result.evaluated_metrics
     n_ax = 4 + int(robust) + int(fleet)
@@ -63,8 +68,9 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         cb.ax.xaxis.set_minor_formatter(NullFormatter())
     ax.legend(fontsize=8)
     if "settling_time" in result.evaluated_metrics:
-        _front_panel(ax_p, result, ok, "residual_energy", "residual vibration energy [J]",
-                     "Settling time against residual vibration", log=True)
+        _front_panel(ax_p, result, ok, "residual_energy",
+                     f"residual vibration energy [{energy_unit}]",
+                     "Settling time against residual vibration", log=True, scale=e_scale)
     if robust:
         _front_panel(axes[4], result, ok, "robust_settling_time",
                      "worst-corner settling time [s]", "Settling time against robustness")
@@ -73,9 +79,9 @@ def plot_search(result, validation=None, path=None, *, gain_scale: float = 1.0,
         q = result.options.get("quantile", 0.95)
         ql = f"p{100 * q:g}"
         _front_panel(axes[-1], result, ok, "fleet_residual_energy",
-                     f"{ql} residual vibration energy over the fleet [J]",
+                     f"{ql} residual vibration energy [{energy_unit}]",
                      f"Fleet ({result.options.get('fleet')} draws): {ql} settling against {ql} "
-                     "vibration", log=True, first="fleet_settling_time",
+                     "vibration", log=True, first="fleet_settling_time", scale=e_scale,
                      xlabel=f"{ql} settling time over the fleet [s]")
         axes[-1].grid(True, alpha=0.3)
     if validation is not None:
@@ -132,11 +138,11 @@ def _settling_hist(ax, validation) -> None:
 
 def _front_panel(ax, result, ok: np.ndarray, second: str, ylabel: str, title: str, *,
                  log: bool = False, first: str = "settling_time",
-                 xlabel: str = "settling time [s]") -> None:
-    """Feasible points of ``first`` (settling time) against ``second``, and their Pareto
-    front."""
+                 xlabel: str = "settling time [s]", scale: float = 1.0) -> None:
+    """Feasible points of ``first`` (settling time) against ``second`` (times ``scale``, its
+    display unit), and their Pareto front."""
     t_s = result.evaluated_metrics[first]
-    b = result.evaluated_metrics[second]
+    b = np.asarray(result.evaluated_metrics[second], float) * scale
     ax.scatter(t_s[ok], b[ok], s=10, color="0.6", label="feasible points")
     front = result.pareto(first, second)
     if front.size:

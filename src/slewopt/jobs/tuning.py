@@ -223,7 +223,8 @@ class Tuning(JobResult):
         res, val = self.live
         translation = self.data.get("coordinate") == "translation"
         return plot_search(res, val, file, gain_scale=self.data["gain_scale"],
-                           gain_unit=self.data["units"]["u_max"], translation=translation)
+                           gain_unit=self.data["units"]["u_max"], translation=translation,
+                           energy_unit=self.data["units"]["residual_energy"])
 
     def save(self, stem):
         """``stem.json`` and ``stem.npz`` (:meth:`JobResult.save`) and ``stem.csv``: every
