@@ -38,6 +38,7 @@ from slewopt.problem.spec import (
     HubBeamStructure,
     Problem,
 )
+from slewopt.references.profile import Profile
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
 __all__ = ["IDEAL_OUTPUT_STEP", "IDEAL_RATE", "LAWS", "ClosedLoopRun", "IdealLoopConfig",
@@ -159,17 +160,45 @@ def loop_config(problem: Problem, *, ideal: bool = False, u_max: float | None = 
 
 
 def make_reference(problem: Problem, modal: ModalModel, law: str, config: LoopConfig, *,
-                   alpha: float | None = None, u_max: float | None = None) -> Reference:
-    """Reference of law I (fixed point), II (rigid torque-shaped) or exact (Eq 20)."""
+                   alpha: float | None = None, u_max: float | None = None,
+                   profile: Profile | None = None, flexible: Profile | None = None
+                   ) -> Reference:
+    """Reference of law I (fixed point), II (rigid) or exact (Eq 20).
+
+    By default the problem's torque-shaped profile (Eqs 12-16) with ``alpha`` and ``u_max``
+    (default the problem's). ``profile`` flies any other rigid :class:`Profile` instead
+    (law II's rigid reference; ``alpha`` and ``u_max`` must then be ``None``), and ``flexible``
+    is the profile whose open-loop response on ``modal`` is Eq 20's reference: it must be
+    designed with ``modal``'s own rigid inertia to end at the target. Without ``flexible``,
+    law exact uses ``profile`` when its inertia is the model's and refuses it otherwise.
+    """
     m = problem.maneuver
     if law not in LAWS:
         raise ValueError(f"law = {law!r}: must be one of {', '.join(LAWS)}")
     if law == "I":
         return fixed_point_reference(m.final)
+    jb = problem.beam_inertia
+    if profile is not None or flexible is not None:
+        if alpha is not None or u_max is not None:
+            raise ValueError("alpha / u_max shape the torque-shaped reference; with a given "
+                             "profile they must be None")
+        if law == "II":
+            if profile is None:
+                raise ValueError("law II needs the rigid profile (profile=), not only the "
+                                 "flexible one")
+            return rigid_reference(profile, jb)
+        flex = flexible if flexible is not None else profile
+        j_model = modal.model.rigid_inertia
+        if flexible is None and not math.isclose(flex.inertia, j_model, rel_tol=1e-9):
+            raise ValueError(
+                f"law exact: profile {flex.name!r} is designed for inertia {flex.inertia:.6g} "
+                f"kg m^2, the design model's is {j_model:.6g}: its open-loop response would not "
+                "end at the target; give flexible= designed for the model's inertia")
+        t = np.arange(config.n_samples + 1) * config.dt
+        return exact_reference(flex, modal, t)
     alpha = m.alpha if alpha is None else alpha
     u_ref = m.torque_limit if u_max is None else u_max
     prof = TorqueShapedProfile(m.angle, u_ref, problem.design_inertia, alpha, m.start)
-    jb = problem.beam_inertia
     if law == "II":
         return rigid_reference(prof, jb)
     # Eq 20 tracks the open-loop *flexible* response of a model; for it to end at the target
@@ -204,7 +233,8 @@ def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np
                 seed: int = 0, duration: float | None = None, band_fraction: float = 0.02,
                 store_outputs: bool = True, output_step: float | None = None,
                 impulses: Sequence[tuple[float, float]] = (), friction: bool = True,
-                open_loop: bool = False) -> ClosedLoopRun:
+                open_loop: bool = False, profile: Profile | None = None,
+                flexible: Profile | None = None) -> ClosedLoopRun:
     """Fly the problem's slew with ``law`` and ``gains`` (one :class:`Gains` or an (n, 3) batch
     already checked against the stable region).
 
@@ -218,6 +248,8 @@ def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np
     Fig 8 simulations model the disturbance as white noise plus impulses only). ``open_loop``:
     no feedback at all, the reference torque of law II (or exact) applied through the hold
     (``gains`` ignored; the paper's "all g_i = 0" of Fig 8a-b); law I has no reference torque.
+    ``profile`` / ``flexible``: fly another reference than the torque-shaped one (see
+    :func:`make_reference`).
     """
     if open_loop:
         if law == "I":
@@ -226,7 +258,9 @@ def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np
         gains = np.zeros((1, 3))
     config = loop_config(problem, ideal=ideal, u_max=u_max, seed=seed, duration=duration,
                          output_step=output_step, impulses=impulses)
-    ref = make_reference(problem, modal, law, config, alpha=alpha, u_max=u_max)
+    ref = make_reference(problem, modal, law, config, alpha=alpha,
+                         u_max=u_max if profile is None and flexible is None else None,
+                         profile=profile, flexible=flexible)
     g = gains.as_array() if isinstance(gains, Gains) else np.atleast_2d(gains)
     m = problem.maneuver
     if ideal:

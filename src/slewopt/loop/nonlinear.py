@@ -355,7 +355,8 @@ def run_problem_nonlinear(problem: Problem, law: str, gains, *, n_elements: int 
                           alpha: float | None = None, u_max: float | None = None, seed: int = 0,
                           duration: float | None = None, band_fraction: float = 0.02,
                           store_outputs: bool = True, method: str = "split",
-                          rtol: float = 1e-10, atol: float = 1e-12):
+                          rtol: float = 1e-10, atol: float = 1e-12, profile=None,
+                          flexible=None):
     """Fly the problem's slew on the nonlinear plant (``run_problem`` on the large-slew model).
 
     Parameters
@@ -376,6 +377,9 @@ def run_problem_nonlinear(problem: Problem, law: str, gains, *, n_elements: int 
         As for :func:`slewopt.loop.experiment.run_problem`.
     method, rtol, atol
         Integration, see :class:`NonlinearPlant`.
+    profile, flexible : Profile, optional
+        Another reference than the torque-shaped one, see
+        :func:`slewopt.loop.experiment.make_reference`.
 
     Returns
     -------
@@ -393,7 +397,9 @@ def run_problem_nonlinear(problem: Problem, law: str, gains, *, n_elements: int 
                             c1=0.0 if ideal else e.friction_coulomb,
                             c2=0.0 if ideal else e.friction_viscous,
                             method=method, rtol=rtol, atol=atol)
-    ref = make_reference(problem, plant.modal, law, config, alpha=alpha, u_max=u_max)
+    ref = make_reference(problem, plant.modal, law, config, alpha=alpha,
+                         u_max=u_max if profile is None and flexible is None else None,
+                         profile=profile, flexible=flexible)
     g = gains.as_array() if isinstance(gains, Gains) else np.atleast_2d(gains)
     m = problem.maneuver
     hist = simulate_loop_nonlinear(plant, ref, g, plant.rest_state(m.start), config,
