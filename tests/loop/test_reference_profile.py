@@ -38,7 +38,7 @@ def test_bang_bang_reference_is_flown(setup):
                       profile=bang, friction=False)
     t = run.history.t
     # open loop: the applied torque is the held bang-bang, +u_max before tf / 2, -u_max after
-    u = run.history.torque[:, 0] if run.history.torque.ndim == 2 else run.history.torque
+    u = np.atleast_2d(run.history.torque)[0]
     first = (t > 0.05) & (t < bang.tf / 2 - 0.05)
     second = (t > bang.tf / 2 + 0.05) & (t < bang.tf - 0.05)
     np.testing.assert_allclose(u[first], m.torque_limit, rtol=1e-12)
