@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Time Fig 7 (max mu of Eq 22 over a 50 x 50 (alpha, u_max) grid) against the per-point path.
 
 slewopt: the whole grid in closed form (`slewopt.design.sweeps.mu_max_batch`: on every torque

@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """The cost of a fleet search (``slewopt tune --fleet K``) on tamu1991, law II, realistic loop.
 
 Times, in one process: drawing and building the fleet of K plants (finite elements, modes and

@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Closed-loop simulation speed: one 20 s slew and a batch of 1000 gain sets, 10 modes, 75 Hz.
 
 slewopt: `simulate_loop` (exact zero-order-hold steps, batched over gain sets). Baseline, in the
@@ -101,19 +102,19 @@ def realistic_loop(p) -> None:
     gains = np.column_stack([rng.uniform(0, 10 * umax, 32), rng.uniform(0, 5 * umax, 32),
                              np.zeros(32)])
     calls: list[tuple] = []
-    fast = sim._resolve_one
+    fast = sim.resolve_one
 
     def recording(*args, **kwargs):
         calls.append(args)
         return fast(*args, **kwargs)
 
-    sim._resolve_one = recording
+    sim.resolve_one = recording
     try:
         t0 = time.perf_counter()
         h = simulate_loop(plant, ref, gains, modal.rest_state(0.0), cfg, store_outputs=False)
         t_gen = time.perf_counter() - t0
     finally:
-        sim._resolve_one = fast
+        sim.resolve_one = fast
     print(f"realistic loop, one search generation (32 gain sets, 20 s, {cfg.substeps} substeps "
           f"per {cfg.sample_rate:g} Hz period): {t_gen:.2f} s, {h.events} bearing phase changes")
 
@@ -126,7 +127,7 @@ def realistic_loop(p) -> None:
     t0 = time.perf_counter()
     for args in sample:
         x0, mode, w = args[2], args[3], args[4]
-        sim._resolve_events(plant, x0, mode, w, hs, cfg.max_events, 0.0)
+        sim.resolve_events(plant, x0, mode, w, hs, cfg.max_events, 0.0)
     t_ref = (time.perf_counter() - t0) / len(sample)
     print(f"event location: {1e6 * t_fast:.0f} us per substep with events, reference (expm per "
           f"trial time) {1e6 * t_ref:.0f} us, ratio {t_ref / t_fast:.1f}")

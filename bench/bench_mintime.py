@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Minimum-time solves: slewopt's certified pipelines against two peers a user would pick.
 
 Problems of the default structure, in the same process:

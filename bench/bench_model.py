@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Time building the hub-beam model and its modes for 10, 40 and 160 elements.
 
 Baseline, run in the same process: the loop a user would otherwise write, assembling the

@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Time the 50 x 50 Fig 5/6 surfaces against a per-point ODE loop, in the same process.
 
 slewopt: every grid point's exact residual state from batched matrix exponentials

@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Sweep engines on CPU-bound work: throughput of 1 against 2 Dask workers, and the per-task
 overhead of the Dask backend against the local process pool.
 

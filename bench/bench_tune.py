@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Gain tuning, law II on tamu1991 in the realistic loop: slewopt vs solve_ivp + Nelder-Mead.
 
 The case is the one ``slewopt tune problems/tamu1991.toml --law II`` builds: ``plant_problem``

@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Speed of one Monte Carlo validation task, this tree against a baseline commit, in one run.
 
 The task is the first one of ``problems/sweeps/law2_validation.toml`` (the paper's law II

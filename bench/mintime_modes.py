@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Minimum time and switch count of the default problem for 1..10 flexible modes, FE and exact.
 
 Run: ``PYTHONPATH=src python bench/mintime_modes.py [PROBLEM] [--max-modes N | --modes 1,2,3]``.
