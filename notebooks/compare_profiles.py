@@ -14,64 +14,72 @@
 # %% [markdown]
 # # Bang-bang against shaped torque
 #
-# Every profile is designed with the problem's design inertia and torque limit, applied open
-# loop to the flexible plant and evaluated exactly (matrix exponentials, no ODE integrator):
-# the table of maneuver time, residual energy and peak loads, the robustness band (plant
-# frequency factors over which the residual energy stays small), and the figures.
+# `slewopt.compare` (the `slewopt compare` command) designs every profile with the problem's
+# design inertia and torque limit: rigid bang-bang, the paper's torque-shaped family (Eqs 12-16),
+# versine, the ZV / ZVD / ZVDD / EI input shapers and the certified minimum-time slew; it applies
+# each open loop to the flexible plant and evaluates the response exactly (matrix exponentials,
+# no ODE integrator): maneuver time, residual energy, peak loads, the robustness band (plant
+# frequency factors over which the residual energy stays small) and the design-inertia error.
+#
+# Open it with `jupyter lab notebooks/compare_profiles.py` (the `notebooks` extra).
 
 # %%
+# %matplotlib inline
 import os
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
-from slewopt.model import build_model, truncate
-from slewopt.problem import load_problem
-from slewopt.problem.units import to_display
-from slewopt.references.catalog import design_inertia_sweep, standard_profiles
-from slewopt.references.compare import compare_profiles
+import slewopt
 
 # SLEWOPT_NOTEBOOK_QUICK=1 (what the test suite sets) shrinks every setting to seconds.
 QUICK = os.environ.get("SLEWOPT_NOTEBOOK_QUICK") == "1"
 ROOT = next(p for p in (Path.cwd(), *Path.cwd().parents) if (p / "problems").is_dir())
-OUT = Path(os.environ.get("SLEWOPT_NOTEBOOK_OUT", "notebook_output"))
-OUT.mkdir(parents=True, exist_ok=True)
-PROBLEM = ROOT / "problems" / "tamu1991.toml"
-
-problem = load_problem(PROBLEM)
-u = problem.units
-modal = truncate(build_model(problem, 8 if QUICK else 20), 3 if QUICK else 10)
-profiles = standard_profiles(problem, modal)
-factors = np.linspace(0.5, 1.5, 11 if QUICK else 201)  # plant frequency factors of the band
-cmp = compare_profiles(modal, profiles, reference_tf=profiles[0].tf, factors=factors)
+problem = slewopt.load_problem(ROOT / "problems" / "tamu1991.toml")
+cmp = slewopt.compare(problem, modes=3 if QUICK else 10, elements=8 if QUICK else 20,
+                      robustness_points=11 if QUICK else 201, mintime_modes=1 if QUICK else 2)
 
 # %% [markdown]
 # ## The table (in the problem's units)
+#
+# `summary()` is the table the command prints; `table()` (or `to_pandas()` with pandas) has the
+# same numbers as columns.
 
 # %%
-print(f"{'profile':>16}  {'tf [s]':>7}  {'+t %':>5}  {'E(tf) [' + u.torque + ']':>16}  "
-      f"{'|M0| [' + u.torque + ']':>14}  band")
-for row in cmp.metrics:
-    lo, hi = row.robustness.band
-    band = "none" if np.isnan(lo) else f"{lo:.3f}-{hi:.3f}"
-    print(f"{row.name:>16}  {row.tf:7.4f}  {100 * row.time_penalty:5.1f}  "
-          f"{to_display(row.residual_energy, u.torque):16.3e}  "
-          f"{to_display(row.peak_root_moment, u.torque):14.2f}  {band}")
-best = min(cmp.metrics, key=lambda r: r.residual_energy)
-bang = cmp.metrics[0]
-print(f"\n{best.name} leaves {bang.residual_energy / best.residual_energy:.3g} times less "
-      f"residual energy than bang-bang, for {100 * best.time_penalty:.1f} % more time")
-if not best.residual_energy < bang.residual_energy:
-    raise RuntimeError("no profile beats bang-bang's residual energy")
+print(cmp.summary())
+rows = cmp.table()
+bang = rows["name"].index("bang-bang")
+best = int(np.argmin(rows["residual_energy"]))
+ratio = rows["residual_energy"][bang] / rows["residual_energy"][best]
+extra = 100 * rows["time_penalty"][best]
+print(f"\n{rows['name'][best]} leaves {ratio:.3g} times less residual energy than bang-bang, "
+      f"for {extra:.1f} % more time")
 
 # %% [markdown]
-# ## The robustness band and the design-inertia error
+# ## Torques, loads and robustness
 #
-# The band is where E(t_f) stays below the comparison's level as the plant's frequencies are
-# off by a factor; the sweep redesigns every profile with a wrong inertia.
+# The robustness panel shows the residual energy as the plant's frequencies are off by a factor;
+# the band is where it stays below the comparison's level (the dashed line).
 
 # %%
-sweep = design_inertia_sweep(problem, modal, np.linspace(0.9, 1.1, 3 if QUICK else 21))
-cmp.plot(OUT / "compare_profiles.png", sweep=sweep, angle_unit=u.angle,
-         angle_scale=to_display(1.0, u.angle))
-print("figure:", OUT / "compare_profiles.png")
+fig = cmp.plot()
+fig
+
+# %% [markdown]
+# ## Time against residual vibration
+#
+# Every profile's price in time (over the rigid bang-bang) against what it leaves ringing.
+
+# %%
+fig, ax = plt.subplots(figsize=(7.5, 4), layout="constrained")
+unit = cmp.units["residual_energy"]
+for i, name in enumerate(rows["name"]):
+    x, y = 100 * rows["time_penalty"][i], rows["residual_energy"][i]
+    ax.semilogy(x, y, "osD^vP*Xh"[i % 9], color=f"C{i % 10}", ms=8, alpha=0.85, label=name)
+ax.set_xlabel("maneuver time over the rigid bang-bang [%]")
+ax.set_ylabel(f"residual energy E(tf) [{unit}]")
+ax.set_title("open loop on the flexible plant: time against what is left ringing", fontsize=10)
+ax.grid(True, which="both", alpha=0.3)
+ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+plt.show()

@@ -14,19 +14,24 @@
 # %% [markdown]
 # # Minimum-time slews of the paper's structure
 #
-# The true minimum-time rest-to-rest slew under `|u| <= u_max` is bang-bang. slewopt solves a
-# direct collocation of the free-final-time problem, reads the switching structure, refines the
-# switch times by Newton's method on the exact terminal map and certifies the answer against
-# Pontryagin's conditions. Here: solve it for a growing number of flexible modes, look at the
-# switches, and fly each answer on a richer plant to compare the models.
+# The true minimum-time rest-to-rest slew under `|u| <= u_max` is bang-bang. `slewopt.min_time`
+# (the `slewopt mintime` command) finds its switches by a costate continuation over the number
+# of flexible modes, refines them by Newton's method on the exact terminal map and certifies the
+# answer against Pontryagin's conditions. Here: solve it for a growing number of modes, look at
+# the switches, and fly each answer on a richer plant to compare the models.
+#
+# Open this notebook with `jupyter lab notebooks/minimum_time.py` (the `notebooks` extra:
+# `pip install -e ".[notebooks]"`; jupytext opens the percent script as a notebook).
 
 # %%
+# %matplotlib inline
 import os
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+
+import slewopt
 from slewopt.model import build_model, truncate
-from slewopt.ocp import solve_min_time
-from slewopt.problem import load_problem
 from slewopt.problem.units import to_display
 from slewopt.references import TorqueShapedProfile
 from slewopt.references.response import open_loop_response
@@ -34,50 +39,43 @@ from slewopt.references.response import open_loop_response
 # SLEWOPT_NOTEBOOK_QUICK=1 (what the test suite sets) shrinks every setting to seconds.
 QUICK = os.environ.get("SLEWOPT_NOTEBOOK_QUICK") == "1"
 ROOT = next(p for p in (Path.cwd(), *Path.cwd().parents) if (p / "problems").is_dir())
-OUT = Path(os.environ.get("SLEWOPT_NOTEBOOK_OUT", "notebook_output"))
-OUT.mkdir(parents=True, exist_ok=True)
-PROBLEM = ROOT / "problems" / "tamu1991.toml"
-
-problem = load_problem(PROBLEM)
+problem = slewopt.load_problem(ROOT / "problems" / "tamu1991.toml")
 m = problem.maneuver
-model = build_model(problem, 10 if QUICK else 20)
-MODES = (1,) if QUICK else (1, 2, 3)
+ELEMENTS = 10 if QUICK else 20
+MODES = (1, 2) if QUICK else (1, 2, 3, 4, 6, 8, 10)
 
 # %% [markdown]
 # ## Solve and certify
 #
-# Each solve prints whether the Pontryagin certificate holds (switching function zero at every
-# switch with the right sign in between, H = 0, the terminal state re-simulated by an
-# independent integrator).
+# Each result's `summary()` is what the command prints: the certificate (switching function zero
+# at every switch with the right sign in between, H = 0, the terminal state re-propagated by an
+# independent method), the switch times and the time against the rigid bang-bang.
 
 # %%
-results = {}
-for k in MODES:
-    res = solve_min_time(truncate(model, k), m.start, m.angle, m.torque_limit)
-    results[k] = res
-    status = "certified optimal" if res.certified else f"NOT certified: {res.reasons}"
-    print(f"{k} mode(s): tf = {res.tf:.9f} s ({status}), {len(res.switch_times)} switches, "
-          f"terminal error {res.terminal_error:.1e}")
+results = {k: slewopt.min_time(problem, modes=k, elements=ELEMENTS) for k in MODES}
+for k, res in results.items():
     if not res.certified:
-        raise RuntimeError(f"not certified: {res.reasons}")
+        raise RuntimeError(f"{k} modes not certified: {res.data['reasons']}")
+print(results[MODES[-1]].summary())
 
 # %% [markdown]
-# ## The switches
+# ## Convergence in the number of modes
 #
-# The 2n + 1 switches cluster around mid-maneuver: a few tens of milliseconds of extra
-# switching cancel the vibration of the modes kept.
+# The minimum time grows by less and less as modes are added; the switches number 2n + 1 for n
+# flexible modes and cluster around mid-maneuver.
 
 # %%
+print(f"{'modes':>5}  {'tf [s]':>15}  {'+ over rigid':>12}  switches")
 for k, res in results.items():
-    mid = res.tf / 2
-    print(f"{k} mode(s): switches - tf/2 [ms]:",
-          ", ".join(f"{1e3 * (s - mid):+.2f}" for s in res.switch_times))
-    print(f"   {100 * (res.tf / res.tf_rigid - 1):.4f} % above the rigid bang-bang "
-          f"time {res.tf_rigid:.6f} s")
-tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, problem.structure.total_inertia,
-                                m.alpha).tf
+    d = res.data
+    print(f"{k:5d}  {d['tf']:15.12f}  {100 * (d['tf'] / d['tf_rigid'] - 1):11.5f} %  "
+          f"{len(d['switch_times'])}")
+tf_shaped = results[MODES[-1]].data["tf_torque_shaped"]
 print(f"torque-shaped (alpha = {m.alpha:g}) on the same inertia: {tf_shaped:.4f} s")
-results[MODES[-1]].plot(OUT / "minimum_time.png")
+
+# %%
+fig = results[MODES[-1]].plot()  # control and switches, switching function, angle, tip
+fig
 
 # %% [markdown]
 # ## Compare the models
@@ -86,12 +84,24 @@ results[MODES[-1]].plot(OUT / "minimum_time.png")
 # with more modes, it leaves the unmodeled ones ringing: the energy left at t_f tells how much.
 
 # %%
-plant = truncate(model, 6)
+plant = truncate(build_model(problem, ELEMENTS), 6 if QUICK else 12)
 unit = problem.units.torque
-print(f"residual energy at t_f on rigid + 6 modes [{unit}]:")
+energy = {}
 for k, res in results.items():
-    r = open_loop_response(plant, res.profile())
-    print(f"  minimum-time for {k} mode(s): {to_display(r.residual_energy, unit):.3e}")
+    energy[k] = to_display(open_loop_response(plant, res.result.profile()).residual_energy, unit)
 shaped = TorqueShapedProfile(m.angle, m.torque_limit, problem.structure.total_inertia, m.alpha)
-print(f"  torque-shaped alpha {m.alpha:g}:      "
-      f"{to_display(open_loop_response(plant, shaped).residual_energy, unit):.3e}")
+e_shaped = to_display(open_loop_response(plant, shaped).residual_energy, unit)
+print(f"residual energy at t_f on rigid + {plant.n_modes - 1} modes [{unit}]:")
+for k, e in energy.items():
+    print(f"  minimum-time for {k:2d} mode(s): {e:.3e}")
+print(f"  torque-shaped alpha {m.alpha:g}:     {e_shaped:.3e}")
+
+fig, ax = plt.subplots(figsize=(5.5, 3.5), layout="constrained")
+ax.semilogy(list(energy), list(energy.values()), "o-", label="minimum time for n modes")
+ax.axhline(e_shaped, color="C1", ls="--", label=f"torque-shaped, alpha = {m.alpha:g}")
+ax.set_xticks(list(energy))
+ax.set_xlabel("flexible modes n the slew is computed with")
+ax.set_ylabel(f"residual energy on {plant.n_modes - 1} modes [{unit}]")
+ax.grid(True, which="both", alpha=0.3)
+ax.legend()
+plt.show()
