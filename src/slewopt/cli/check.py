@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import math
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
-from slewopt.jobs.mintime import check_rate_limit
 from slewopt.problem.spec import HubBeamStructure, Problem
 from slewopt.problem.units import to_display
 
 
 def register(sub) -> None:
     """Add the ``check`` subcommand."""
-    p = sub.add_parser("check", help="validate a problem file and print derived quantities")
+    p = sub.add_parser("check", help=HELP["check"])
     add_problem_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
@@ -58,6 +58,8 @@ def run(args) -> int:
     problem = load(args)
     rate = problem.maneuver.torque_rate_limit
     if rate is not None:  # what mintime would refuse
+        from slewopt.jobs.mintime import check_rate_limit  # the solver stack: only here
+
         check_rate_limit(problem, rate, None)
     d = derived_quantities(problem)
     if args.json:

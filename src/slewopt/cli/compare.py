@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.comparison import compare
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
@@ -14,8 +15,7 @@ __all__ = ["register", "run"]
 
 def register(sub) -> None:
     """Add the ``compare`` subcommand."""
-    p = sub.add_parser("compare", help="compare bang-bang, torque-shaped and input-shaped "
-                       "profiles open loop on the flexible model")
+    p = sub.add_parser("compare", help=HELP["compare"])
     add_problem_argument(p)
     p.add_argument("--modes", type=int, default=None, metavar="N",
                    help="flexible modes of the plant (default 10, or all a lumped model has "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.frontier import DEFAULT_ALPHAS, frontier
 from slewopt.model import DEFAULT_ELEMENTS
@@ -11,8 +12,7 @@ from slewopt.model import DEFAULT_ELEMENTS
 
 def register(sub) -> None:
     """Add the ``frontier`` subcommand."""
-    p = sub.add_parser("frontier", help="certified minimum time against the torque-rate limit, "
-                       "with the torque-shaped and versine families on the same axes")
+    p = sub.add_parser("frontier", help=HELP["frontier"])
     add_problem_argument(p)
     p.add_argument("--modes", type=int, default=None, metavar="N",
                    help="flexible modes of the model (default 2, or all a lumped model has "

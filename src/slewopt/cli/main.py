@@ -3,27 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 
 from slewopt import __version__
 from slewopt._io import FIGURE_FORMATS, check_output_path
-from slewopt.cli import (
-    check,
-    compare,
-    frontier,
-    mintime,
-    modes,
-    paper,
-    simulate,
-    surfaces,
-    sweep,
-    tune,
-)
+from slewopt.cli.commands import COMMANDS, HELP
 from slewopt.problem.errors import ProblemError
-
-COMMANDS = (check, modes, compare, surfaces, mintime, frontier, simulate, tune, paper, sweep)
 
 #: output flags (argparse destinations) checked before any computation: figures, and stems /
 #: folders that take any name
@@ -63,24 +51,37 @@ class _OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand registered."""
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` asks for (its first token that is not an option), if any."""
+    for tok in argv:
+        if not tok.startswith("-"):
+            return tok if tok in COMMANDS else None
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser: every subcommand fully registered, or with ``argv`` only the one it
+    asks for (the others listed by name and help, their modules not imported)."""
     parser = _OneLineParser(
         prog="slewopt",
         description="Near-minimum-time slews of flexible structures (Junkins, Rahman & Bang 1991).",
     )
     parser.add_argument("--version", action="version", version=f"slewopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in COMMANDS:
-        command.register(sub)
+    wanted = None if argv is None else _command_of(argv)
+    for name, module in COMMANDS.items():
+        if argv is None or name == wanted:
+            importlib.import_module(module).register(sub)
+        else:
+            sub.add_parser(name, help=HELP[name])
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``slewopt``; returns the process exit code (2 for a bad problem or argument, 1 for
     a solve or simulation that failed, with the reason)."""
-    parser = build_parser()
-    args = parser.parse_args(_negative_values(list(sys.argv[1:] if argv is None else argv)))
+    argv = _negative_values(list(sys.argv[1:] if argv is None else argv))
+    args = build_parser(argv).parse_args(argv)
     try:
         _check_outputs(args)
         return int(args.run(args) or 0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from slewopt.cli import mintime_variants
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
@@ -14,8 +15,7 @@ __all__ = ["register", "run"]
 
 def register(sub) -> None:
     """Add the ``mintime`` subcommand."""
-    p = sub.add_parser("mintime", help="minimum-time slew by collocation, exact switch times "
-                       "and a Pontryagin certificate")
+    p = sub.add_parser("mintime", help=HELP["mintime"])
     add_problem_argument(p)
     p.add_argument("--modes", type=int, default=None, metavar="N",
                    help="flexible modes (default 2, or all a lumped model has when fewer)")

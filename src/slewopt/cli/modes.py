@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from slewopt.cli.check import derived_quantities
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load, table
 from slewopt.jobs.checks import check_elements, fit_modes
 from slewopt.model import DEFAULT_ELEMENTS, build_model
@@ -13,8 +14,7 @@ from slewopt.model.frequencies import compare_frequencies
 
 def register(sub) -> None:
     """Add the ``modes`` subcommand."""
-    p = sub.add_parser("modes", help="coupled and clamped natural frequencies, "
-                       "discretized against exact")
+    p = sub.add_parser("modes", help=HELP["modes"])
     add_problem_argument(p)
     p.add_argument("--modes", type=int, default=None, metavar="N",
                    help="number of flexible modes (default 6, or all a lumped model has when "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import dumps
 from slewopt.paper import PaperConfig, claims_table, reproduce
 from slewopt.problem.load import load_problem
@@ -13,7 +14,7 @@ DEFAULT_PROBLEM = "problems/tamu1991.toml"
 
 def register(sub) -> None:
     """Add the ``paper`` subcommand."""
-    p = sub.add_parser("paper", help="reproduce the paper: Figs 4-10 and the claims table")
+    p = sub.add_parser("paper", help=HELP["paper"])
     p.add_argument("problem", metavar="PROBLEM", nargs="?", default=DEFAULT_PROBLEM,
                    help=f"hub-beams problem file (default {DEFAULT_PROBLEM})")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.inputs import PAPER_GAINS, gains_si
 from slewopt.jobs.simulation import parse_impulses, simulate
@@ -13,7 +14,7 @@ __all__ = ["PAPER_GAINS", "parse_gains", "parse_impulses", "register", "run"]
 
 def register(sub) -> None:
     """Add the ``simulate`` subcommand."""
-    p = sub.add_parser("simulate", help="closed-loop slew with law I, II or Eq 20")
+    p = sub.add_parser("simulate", help=HELP["simulate"])
     add_problem_argument(p)
     p.add_argument("--law", choices=LAWS, required=True,
                    help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20 "

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.surface_maps import FAMILIES, surfaces
 from slewopt.model import DEFAULT_ELEMENTS
@@ -13,8 +14,7 @@ __all__ = ["register", "run"]
 
 def register(sub) -> None:
     """Add the ``surfaces`` subcommand."""
-    p = sub.add_parser("surfaces", help="maneuver time (Fig 5) and residual energy (Fig 6) "
-                       "over alpha and u_max")
+    p = sub.add_parser("surfaces", help=HELP["surfaces"])
     add_problem_argument(p)
     p.add_argument("--modes", type=int, default=None, metavar="N",
                    help="flexible modes (default 6, as the paper, or all a lumped model has "

@@ -7,13 +7,13 @@ import math
 import sys
 import time
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import dumps, table
 
 
 def register(sub) -> None:
     """Add the ``sweep`` subcommand."""
-    p = sub.add_parser("sweep", help="run a sweep spec (grids over problem fields, Monte Carlo "
-                       "draws) into a resumable results folder; serial, processes or Dask")
+    p = sub.add_parser("sweep", help=HELP["sweep"])
     p.add_argument("spec", metavar="SPEC", help="sweep spec (TOML), e.g. "
                    "problems/sweeps/design_study.toml")
     p.add_argument("--out", required=True, metavar="DIR",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from slewopt.cli.commands import HELP
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.design.search import OBJECTIVES
 from slewopt.jobs.tuning import TUNE_LAWS, tune
@@ -13,8 +14,7 @@ __all__ = ["register", "run"]
 
 def register(sub) -> None:
     """Add the ``tune`` subcommand."""
-    p = sub.add_parser("tune", help="search g1, g2 (g3) inside the Lyapunov-stable region, "
-                       "then validate over plant errors")
+    p = sub.add_parser("tune", help=HELP["tune"])
     add_problem_argument(p)
     p.add_argument("--law", choices=TUNE_LAWS, required=True,
                    help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20, the "

@@ -5,16 +5,31 @@ Every job returns a :class:`~slewopt.results.JobResult` (``summary()``, ``to_dic
 ``save(stem)``, ``load(stem)``, ``plot(file=None)``, ``to_pandas()``, ``units``).
 """
 
-from slewopt.jobs.comparison import ProfileComparison, compare
-from slewopt.jobs.frontier import Frontier, frontier
-from slewopt.jobs.inputs import PAPER_GAINS, as_problem
-from slewopt.jobs.mintime import MinTime, min_time
-from slewopt.jobs.mintime_variants import RateLimitedMinTime, RobustMinTime
-from slewopt.jobs.simulation import Simulation, simulate
-from slewopt.jobs.surface_maps import SurfaceGrid, surfaces
-from slewopt.jobs.tuning import Tuning, ValidationReport, tune, validate
+from slewopt._lazy import lazy_exports
 
-__all__ = ["PAPER_GAINS", "Frontier", "MinTime", "ProfileComparison", "RateLimitedMinTime",
-           "RobustMinTime", "Simulation", "SurfaceGrid", "Tuning", "ValidationReport",
-           "as_problem", "compare", "frontier", "min_time", "simulate", "surfaces", "tune",
-           "validate"]
+#: public name -> the module that defines it (imported on first use, so that a command, or
+#: ``slewopt.jobs.checks``, pays only for the jobs it runs)
+_HOME = {
+    "PAPER_GAINS": "slewopt.jobs.inputs",
+    "as_problem": "slewopt.jobs.inputs",
+    "Frontier": "slewopt.jobs.frontier",
+    "frontier": "slewopt.jobs.frontier",
+    "MinTime": "slewopt.jobs.mintime",
+    "min_time": "slewopt.jobs.mintime",
+    "ProfileComparison": "slewopt.jobs.comparison",
+    "compare": "slewopt.jobs.comparison",
+    "RateLimitedMinTime": "slewopt.jobs.mintime_variants",
+    "RobustMinTime": "slewopt.jobs.mintime_variants",
+    "Simulation": "slewopt.jobs.simulation",
+    "simulate": "slewopt.jobs.simulation",
+    "SurfaceGrid": "slewopt.jobs.surface_maps",
+    "surfaces": "slewopt.jobs.surface_maps",
+    "Tuning": "slewopt.jobs.tuning",
+    "ValidationReport": "slewopt.jobs.tuning",
+    "tune": "slewopt.jobs.tuning",
+    "validate": "slewopt.jobs.tuning",
+}
+
+__all__ = sorted(_HOME)
+
+__getattr__, __dir__ = lazy_exports(__name__, _HOME, globals())

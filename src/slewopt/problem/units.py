@@ -139,6 +139,10 @@ def check_magnitude(value_si: float, si_unit: str, field: str, written: Any) -> 
 def get_registry() -> pint.UnitRegistry:
     """Return the package's unit registry, creating it on first use.
 
+    pint's parsed definitions are cached in the user's cache folder (``cache_folder=":auto:"``:
+    about 1 s less per process start, which ``slewopt check`` and every sweep worker pay);
+    where that folder cannot be used, the registry is built without the cache.
+
     Returns
     -------
     pint.UnitRegistry
@@ -148,7 +152,10 @@ def get_registry() -> pint.UnitRegistry:
     if _registry is None:
         import pint
 
-        _registry = pint.UnitRegistry()
+        try:
+            _registry = pint.UnitRegistry(cache_folder=":auto:")
+        except Exception:  # no usable cache folder (read-only home, a damaged cache file)
+            _registry = pint.UnitRegistry()
     return _registry
 
 
