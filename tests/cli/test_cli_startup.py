@@ -57,3 +57,10 @@ def test_every_command_listed_and_registered():
     light = build_parser(["--help"])
     sub = next(a for a in light._actions if a.dest == "command")
     assert {a.dest: a.help for a in sub._choices_actions} == HELP
+
+
+@pytest.mark.parametrize("argv", [("--help",), ("--version",)])
+def test_help_imports_not_even_numpy(argv):
+    got = _loaded(*argv)
+    assert got["code"] == 0
+    assert "numpy" not in got["modules"] and "pint" not in got["modules"]

@@ -1,18 +1,19 @@
 """Problem definition: TOML problem files, units, validation and the frozen spec dataclasses."""
 
-from slewopt.problem.errors import ProblemError
-from slewopt.problem.load import load_problem, parse_problem
-from slewopt.problem.spec import (
-    BeamSpec,
-    DesignModel,
-    DisplayUnits,
-    Experiment,
-    HubBeamStructure,
-    LumpedStructure,
-    Maneuver,
-    Problem,
-)
-from slewopt.problem.units import parse_quantity, to_display
+from slewopt._lazy import lazy_exports
+
+#: public name -> the module that defines it (imported on first use: the error type alone
+#: needs neither NumPy nor pint)
+_HOME = {
+    "ProblemError": "slewopt.problem.errors",
+    "load_problem": "slewopt.problem.load",
+    "parse_problem": "slewopt.problem.load",
+    "parse_quantity": "slewopt.problem.units",
+    "to_display": "slewopt.problem.units",
+    **{name: "slewopt.problem.spec" for name in (
+        "BeamSpec", "DesignModel", "DisplayUnits", "Experiment", "HubBeamStructure",
+        "LumpedStructure", "Maneuver", "Problem")},
+}
 
 __all__ = [
     "BeamSpec",
@@ -29,3 +30,5 @@ __all__ = [
     "parse_quantity",
     "to_display",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, _HOME, globals())
