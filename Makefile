@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test docs lint bench clean
 
 $(BIN)/slewopt: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,11 @@ test: $(BIN)/slewopt
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
+# the documentation site, notebooks executed (small settings), into docs/_build/html
+docs: $(BIN)/slewopt
+	$(BIN)/python -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "make docs: open docs/_build/html/index.html"
+
 bench: $(BIN)/slewopt
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	$(BIN)/python bench/bench_model.py
@@ -36,4 +41,4 @@ bench: $(BIN)/slewopt
 	$(BIN)/python bench/bench_sweep.py --mintime 40 --draws 2000 --tiny 100
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache docs/_build
