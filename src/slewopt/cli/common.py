@@ -6,7 +6,7 @@ import json
 from typing import Any
 
 from slewopt.problem.load import load_problem
-from slewopt.problem.spec import Problem
+from slewopt.problem.spec import Problem, RigidBodyProblem
 from slewopt.results import plain, text_table
 
 
@@ -16,9 +16,13 @@ def add_problem_argument(parser) -> None:
                         "problems/tamu1991.toml")
 
 
-def load(args) -> Problem:
-    """Load the problem named on the command line."""
-    return load_problem(args.problem)
+def load(args, *, rigid: bool = False) -> Problem | RigidBodyProblem:
+    """Load the problem named on the command line (a rigid-body one only if ``rigid``)."""
+    problem = load_problem(args.problem)
+    if isinstance(problem, RigidBodyProblem) and not rigid:
+        raise ValueError(f"{args.problem}: a rigid-body problem (kind = 'rigid-body'); only "
+                         "mintime takes one")
+    return problem
 
 
 def dumps(obj: dict[str, Any]) -> str:

@@ -37,6 +37,9 @@ def register(sub) -> None:
                    "(default: the file's maneuver.torque_rate_limit, if any); solved to exact "
                    "switch times and certified")
     mintime_variants.add_arguments(p)
+    p.add_argument("--starts", type=int, default=None, metavar="N",
+                   help="rigid-body problems: starting guesses of the collocation (default 4: "
+                   "the eigenaxis rotation both ways round, then perturbed ones)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG, PDF, SVG; default: none)")
     p.add_argument("--save", metavar="STEM", help="write STEM.json (summary) and STEM.npz "
@@ -46,14 +49,14 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Solve and print the result (text or JSON)."""
-    problem = load(args)
+    problem = load(args, rigid=True)
 
     progress = Reporter("mintime")  # stderr only: stdout stays one JSON document
 
     res = min_time(problem, args.modes, elements=args.elements, model=args.model,
                    method=args.method, transcription=args.transcription, mesh=args.mesh,
                    rate_limit=args.rate_limit, robust=args.robust,
-                   robust_models=args.robust_models, progress=progress)
+                   robust_models=args.robust_models, starts=args.starts, progress=progress)
     if args.plot:
         progress(f"plotting {args.plot}")
         res.plot(args.plot)

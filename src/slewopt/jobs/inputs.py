@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 from slewopt.loop.experiment import plant_problem
 from slewopt.problem.load import load_problem
-from slewopt.problem.spec import Problem
+from slewopt.problem.spec import Problem, RigidBodyProblem
 from slewopt.problem.units import to_display
 
 __all__ = ["MAX_GAIN", "PAPER_GAINS", "as_problem", "gains_display", "gains_si",
@@ -26,11 +26,15 @@ MAX_GAIN = 1e12
 
 
 def as_problem(problem: Problem | str | os.PathLike) -> Problem:
-    """``problem`` itself, or the problem file it names, loaded and validated."""
+    """``problem`` itself, or the problem file it names, loaded and validated (a rigid-body
+    problem is refused: only ``min_time`` takes one)."""
+    if isinstance(problem, str | os.PathLike):
+        problem = load_problem(problem)
+    if isinstance(problem, RigidBodyProblem):
+        raise ValueError(f"{problem.source or problem.name}: a rigid-body problem (kind = "
+                         "'rigid-body'); only mintime takes one")
     if isinstance(problem, Problem):
         return problem
-    if isinstance(problem, str | os.PathLike):
-        return load_problem(problem)
     raise TypeError(f"problem = {problem!r}: must be a Problem or the path of a problem file")
 
 

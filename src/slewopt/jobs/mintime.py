@@ -24,13 +24,15 @@ from slewopt.jobs.mintime_variants import (
     solve_rate_limited_job,
     solve_robust_job,
 )
+from slewopt.jobs.rigid_body import RigidMinTime, rigid_min_time
 from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.problem import Dynamics, MinTimeOCP
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.problem.load import load_problem
 from slewopt.problem.readout import Readout, readout
-from slewopt.problem.spec import DisplayUnits, LumpedStructure, Problem
+from slewopt.problem.spec import DisplayUnits, LumpedStructure, Problem, RigidBodyProblem
 from slewopt.problem.units import to_display
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.results import JobResult
@@ -177,18 +179,25 @@ def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float |
                  f"{half} intervals")
 
 
-def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
+def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
+             modes: int | None = None, *,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", method: str = "auto",
              transcription: str = "trapezoidal", mesh: int | None = None,
              rate_limit: float | None = None, robust: bool = False,
              robust_models: str | Sequence[float] | None = None,
+             starts: int | None = None,
              progress: Callable[[str], None] | None = None,
-             ) -> MinTime | RateLimitedMinTime | RobustMinTime:
+             ) -> MinTime | RateLimitedMinTime | RobustMinTime | RigidMinTime:
     """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
+
+    A rigid-body problem (``kind = "rigid-body"``) is solved by
+    :func:`~slewopt.jobs.rigid_body.rigid_min_time` (collocation from ``starts`` guesses on
+    ``mesh`` intervals, switch-time refinement, re-simulation, first-order check); the other
+    options are for flexible structures and refused for it.
 
     Parameters
     ----------
-    problem : Problem or path
+    problem : Problem, RigidBodyProblem or path
         The problem, or its TOML file.
     modes : int, optional
         Flexible modes of the model (0: the rigid body; default 2, or all the model has when
@@ -217,14 +226,31 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
         Also bring to rest the plants whose flexible frequencies are the nominal ones times
         each factor (``"0.95,1.05"``, ``(0.95, 1.05)``, or ``"uncertainty"``: the stiffness
         corners ``sqrt(1 -+ stiffness)`` of the problem's [uncertainty]). Not with a rate limit.
+    starts : int, optional
+        Starting guesses of a rigid-body problem's collocation (default 4; rigid bodies only).
     progress : callable, optional
         Called with a line per stage of the pipeline.
 
     Returns
     -------
-    MinTime, RateLimitedMinTime or RobustMinTime
-        The slew, certified optimal or with the reasons it is not.
+    MinTime, RateLimitedMinTime, RobustMinTime or RigidMinTime
+        The slew, certified optimal (verified, for a rigid body) or with the reasons it is not.
     """
+    if isinstance(problem, str | os.PathLike):
+        problem = load_problem(problem)
+    if isinstance(problem, RigidBodyProblem):
+        given = {"--modes": modes is not None, "--elements": elements != DEFAULT_ELEMENTS,
+                 "--model": model != "fe", "--method": method != "auto",
+                 "--transcription": transcription != "trapezoidal",
+                 "--rate-limit": rate_limit is not None, "--robust": bool(robust),
+                 "--robust-models": robust_models is not None}
+        for flag, set_ in given.items():
+            if set_:
+                raise ValueError(f"{flag}: not for a rigid-body problem ({problem.name}); it "
+                                 "takes --mesh and --starts")
+        return rigid_min_time(problem, mesh=mesh, starts=starts, progress=progress)
+    if starts is not None:
+        raise ValueError("--starts: only for a rigid-body problem (kind = 'rigid-body')")
     prob = as_problem(problem)
     elements = check_elements(elements)
     modes = fit_modes(prob, modes, 2, elements)

@@ -573,8 +573,10 @@ def _refine(slew: RigidBodySlew, d0: np.ndarray, signs: np.ndarray, steps: int,
     x = ca.DM(np.concatenate([slew.start, np.zeros(3)]))
     cache: dict[int, ca.Function] = {}
     for k in range(K):
-        n = max(4, int(round(steps * d0[k] / total)))
-        arc = cache.setdefault(n, _rk4_arc(f, n))
+        n = max(4, round(steps * d0[k] / total))
+        if n not in cache:
+            cache[n] = _rk4_arc(f, n)
+        arc = cache[n]
         x = arc(x, ca.DM(signs[k] * umax), D[k] * tscale)
     g = psi(x)
     nlp = {"x": D, "f": ca.sum1(D), "g": g}
@@ -786,7 +788,7 @@ def solve_rigid_min_time(
                        for m in range(3))
             return np.clip(frac + pert * (umax > 0), -1, 1)
 
-        def X(tau, Xg=Xg):
+        def X(tau, Xg=Xg, tau_g=tau_g):
             return np.array([np.interp(tau, tau_g, Xg[:, i]) for i in range(7)]).T
 
         guess = col.pack(Tg / t_eig, X, U)

@@ -11,6 +11,7 @@ from slewopt.problem.spec import (
     LumpedStructure,
     Maneuver,
     Problem,
+    RigidBodyProblem,
 )
 from slewopt.problem.units import parse_quantity, to_display
 
@@ -24,6 +25,7 @@ __all__ = [
     "Maneuver",
     "Problem",
     "ProblemError",
+    "RigidBodyProblem",
     "load_problem",
     "parse_problem",
     "parse_quantity",

@@ -88,6 +88,32 @@ A lumped problem replaces ``[hub]``, ``[beams]`` and ``[check]`` by ``[lumped]``
     output = [1.0, 0.0]               # c, length n; the slewed output, c . r != 0
     damping_ratio = 0.0               # optional, 0 <= z < 1
 
+A rigid-body problem (three-axis reorientation, rest to rest; ``slewopt mintime`` and
+``slewopt simulate`` take it) has only ``name``, ``kind``, ``description``, ``[body]`` and
+``[maneuver]``::
+
+    name = "betts-reorientation"
+    kind = "rigid-body"
+
+    [body]
+    inertia = [5621.0, 4547.0, 2364.0]  # principal moments (body axes principal), or a 3x3
+                                        # symmetric positive definite matrix; a real body's
+                                        # principal moments obey the triangle inequalities
+    inertia_unit = "kg*m^2"             # an inertia
+    torque_limit = "50 N*m"             # |u_i| <= limit on every axis, > 0; or three of them:
+                                        # ["50 N*m", "40 N*m", "30 N*m"]
+
+    [maneuver.start]                    # optional (default: the identity attitude)
+    axis = [0.0, 0.0, 1.0]              # Euler axis (any nonzero length; its direction counts)
+    angle = "0 deg"                     # |angle| <= 360 deg
+
+    [maneuver.target]                   # required; the same form, or instead
+    axis = [1.0, 0.0, 0.0]              # quaternion = [q0, q1, q2, q3] (scalar first, unit
+    angle = "150 deg"                   # norm within 1e-6)
+
+The attitude is the rotation carrying the inertial frame onto the body frame (the convention
+of :mod:`slewopt.attitude.kinematics`); the target must differ from the start.
+
 A translational lumped problem writes ``displacement``, ``force_limit`` and ``force_rate_limit``
 in ``[maneuver]`` (``start`` is then a length), ``mass`` in ``[design]``, and forces / lengths
 for the friction, disturbance and encoder settings of ``[experiment]``.
@@ -125,6 +151,7 @@ from slewopt.problem.spec import (
     LumpedStructure,
     Maneuver,
     Problem,
+    RigidBodyProblem,
     Tuning,
     Uncertainty,
 )
@@ -139,13 +166,14 @@ from slewopt.problem.units import unit_factor as _unit_factor
 
 __all__ = ["load_problem", "parse_problem"]
 
-KINDS = ("hub-beams", "lumped")
+KINDS = ("hub-beams", "lumped", "rigid-body")
 COORDINATES = ("translation", "rotation")
 _TOP = tuple(
     "name kind description damping_ratio hub beams check maneuver design experiment lumped "
-    "uncertainty tuning".split()
+    "uncertainty tuning body".split()
 )
-_NOT_FOR = {"hub-beams": ("lumped",), "lumped": ("hub", "beams", "check", "damping_ratio")}
+_NOT_FOR = {"hub-beams": ("lumped", "body"),
+            "lumped": ("hub", "beams", "check", "damping_ratio", "body")}
 _BEAMS = tuple(
     "count root_radius tip_radius EI modulus area_moment mass_per_length tip_mass "
     "tip_rotary_inertia".split()
@@ -555,11 +583,16 @@ def _display_units(units: dict[str, str], coordinate: str) -> DisplayUnits:
     )
 
 
-def _parse(data: Any, source: str | Path | None) -> Problem:
+def _parse(data: Any, source: str | Path | None) -> Problem | RigidBodyProblem:
     units: dict[str, str] = {}
     top = _Table(data, "", _TOP, units)
     name = top.string("name")
     kind = top.string("kind", KINDS)
+    if kind == "rigid-body":
+        return _rigid_body_problem(top, name, units, source)
+    if "body" in data:
+        raise ProblemError("body", data["body"], f"not allowed for kind = {kind!r} (it "
+                           "belongs to kind = 'rigid-body')")
     for key in _NOT_FOR[kind]:
         if key in data:
             where = "; put it in [lumped]" if key == "damping_ratio" else ""
@@ -596,7 +629,138 @@ def _parse(data: Any, source: str | Path | None) -> Problem:
     )
 
 
-def parse_problem(data: Mapping[str, Any], source: str | Path | None = None) -> Problem:
+# --------------------------------------------------------------------------------------------
+# kind = "rigid-body"
+
+_RIGID_TOP = ("name", "kind", "description", "body", "maneuver")
+_MAX_ATTITUDE_ANGLE = 2.0 * math.pi  # 360 deg: larger angles repeat the same attitudes
+_UNIT_NORM_TOL = 1e-6
+
+
+def _vector(t: _Table, key: str, n: int, what: str) -> np.ndarray:
+    if key not in t.data:
+        raise t.missing(key, what)
+    value = t.data[key]
+    if not (_numbers(value) and len(value) == n):
+        raise ProblemError(t.name(key), value, f"must be {what}")
+    return np.array(value, dtype=float)
+
+
+def _attitude(t: _Table, key: str, required: bool) -> np.ndarray | None:
+    """A unit quaternion (scalar first) from ``{axis, angle}`` or ``{quaternion}``."""
+    if key not in t.data and not required:
+        return None
+    a = t.table(key, ("axis", "angle", "quaternion"), required=True)
+    if "quaternion" in a.data:
+        for other in ("axis", "angle"):
+            if other in a.data:
+                raise ProblemError(a.name(other), a.data[other], "give either quaternion or "
+                                   "axis and angle, not both")
+        q = _vector(a, "quaternion", 4, "a list of 4 finite numbers [q0, q1, q2, q3] (scalar "
+                    "first)")
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > _UNIT_NORM_TOL:
+            raise ProblemError(a.name("quaternion"), a.data["quaternion"], f"must have unit "
+                               f"norm within {_UNIT_NORM_TOL:g}; its norm is {norm:.9g}")
+        return q / norm
+    either = "give axis and angle, or quaternion"
+    if "angle" not in a.data and "axis" not in a.data:
+        raise a.missing("axis", either)
+    axis = _vector(a, "axis", 3, "a list of 3 finite numbers, not all zero (the Euler axis)")
+    n = float(np.linalg.norm(axis))
+    if not n > 0 or not math.isfinite(n):
+        raise ProblemError(a.name("axis"), a.data["axis"], "must be a nonzero vector of 3 "
+                           "finite numbers (the Euler axis)")
+    angle = a.quantity("angle", "angle")
+    if abs(angle) > _MAX_ATTITUDE_ANGLE * (1 + 1e-12):
+        raise ProblemError(a.name("angle"), a.data["angle"], "must be within +-360 deg (larger "
+                           "angles repeat the same attitudes)")
+    return np.array([math.cos(angle / 2), *(axis / n * math.sin(angle / 2))])
+
+
+def _rigid_inertia(t: _Table) -> np.ndarray:
+    unit = t.string("inertia_unit")
+    factor = _unit_factor(unit, "inertia", "body.inertia_unit")
+    t.units["body.inertia_unit"] = unit.strip()
+    if "inertia" not in t.data:
+        raise t.missing("inertia", "3 principal moments or a 3x3 matrix of finite numbers")
+    value = t.data["inertia"]
+    what = "3 principal moments [I1, I2, I3] or a 3x3 matrix of finite numbers"
+    if _numbers(value) and len(value) == 3:
+        J = np.diag(np.array(value, dtype=float))
+    elif isinstance(value, list) and len(value) == 3 and all(
+            _numbers(r) and len(r) == 3 for r in value):
+        J = np.array(value, dtype=float)
+    else:
+        raise ProblemError("body.inertia", value, f"must be {what}")
+    with np.errstate(over="ignore", under="ignore"):
+        J = J * factor
+    for x in J.ravel():
+        if x != 0.0:
+            check_magnitude(float(x), DIMENSIONS["inertia"].si, "body.inertia", value)
+    scale = float(np.max(np.abs(J)))
+    if not np.allclose(J, J.T, rtol=0.0, atol=_ZERO_TOL * scale):
+        raise ProblemError("body.inertia", value, "must be symmetric")
+    J = 0.5 * (J + J.T)
+    w = np.linalg.eigvalsh(J / scale)
+    if w.min() <= _ZERO_TOL:
+        raise ProblemError("body.inertia", value, "must be positive definite (its smallest "
+                           f"principal moment is {w.min() * scale:.6g} kg m^2)")
+    if w[2] > (w[0] + w[1]) * (1 + 1e-9):
+        raise ProblemError("body.inertia", value, "is not a rigid body's: its principal "
+                           f"moments {np.round(w * scale, 6).tolist()} kg m^2 break the triangle "
+                           "inequality (the largest exceeds the sum of the other two)")
+    return J
+
+
+def _rigid_torques(t: _Table) -> np.ndarray:
+    what = "a torque > 0, e.g. '50 N*m', or a list of three of them"
+    if "torque_limit" not in t.data:
+        raise t.missing("torque_limit", what)
+    value = t.data["torque_limit"]
+    if isinstance(value, list):
+        if len(value) != 3:
+            raise ProblemError("body.torque_limit", value, f"must be {what}")
+        texts, names = value, [f"body.torque_limit[{i}]" for i in range(3)]
+    else:
+        texts, names = [value] * 3, ["body.torque_limit"] * 3
+    out = []
+    for text, name in zip(texts, names, strict=True):
+        u = parse_quantity(text, "torque", name)
+        _check_rule(u, ">0", name, text)
+        out.append(u)
+    t.units["body.torque_limit"] = split_quantity(texts[0], names[0])[1]
+    return np.array(out)
+
+
+def _rigid_body_problem(top: _Table, name: str, units: dict[str, str],
+                        source: str | Path | None) -> RigidBodyProblem:
+    for key in top.data:
+        if key not in _RIGID_TOP:
+            raise ProblemError(key, top.data[key], "not allowed for kind = 'rigid-body' "
+                               f"(allowed: {', '.join(_RIGID_TOP)})")
+    body = top.table("body", ("inertia", "inertia_unit", "torque_limit"), required=True)
+    inertia = _rigid_inertia(body)
+    torques = _rigid_torques(body)
+    m = top.table("maneuver", ("start", "target"), required=True)
+    start = _attitude(m, "start", required=False)
+    start = np.array([1.0, 0.0, 0.0, 0.0]) if start is None else start
+    target = _attitude(m, "target", required=True)
+    if abs(float(start @ target)) >= 1.0 - 1e-15:
+        raise ProblemError("maneuver.target", m.data["target"], "is the start attitude: "
+                           "nothing to slew")
+    angle_unit = units.get("maneuver.target.angle", units.get("maneuver.start.angle", "deg"))
+    return RigidBodyProblem(
+        name=name, inertia=inertia, torque_limit=torques, start=start, target=target,
+        description=top.string("description", required=False),
+        units=DisplayUnits(inertia=units["body.inertia_unit"],
+                           torque=units["body.torque_limit"], angle=angle_unit),
+        source=None if source is None else Path(source))
+
+
+def parse_problem(
+    data: Mapping[str, Any], source: str | Path | None = None
+) -> Problem | RigidBodyProblem:
     """Validate a problem dictionary (as read from TOML) and convert it to SI.
 
     Parameters
@@ -608,8 +772,9 @@ def parse_problem(data: Mapping[str, Any], source: str | Path | None = None) -> 
 
     Returns
     -------
-    Problem
-        The validated problem, SI units, angles in rad.
+    Problem or RigidBodyProblem
+        The validated problem, SI units, angles in rad (a :class:`RigidBodyProblem` for
+        ``kind = "rigid-body"``).
 
     Raises
     ------
@@ -624,7 +789,7 @@ def parse_problem(data: Mapping[str, Any], source: str | Path | None = None) -> 
         raise
 
 
-def load_problem(path: str | Path) -> Problem:
+def load_problem(path: str | Path) -> Problem | RigidBodyProblem:
     """Read and validate a TOML problem file.
 
     Parameters
@@ -634,8 +799,9 @@ def load_problem(path: str | Path) -> Problem:
 
     Returns
     -------
-    Problem
-        The validated problem, SI units, angles in rad; ``source`` is ``path``.
+    Problem or RigidBodyProblem
+        The validated problem, SI units, angles in rad; ``source`` is ``path`` (a
+        :class:`RigidBodyProblem` for ``kind = "rigid-body"``).
 
     Raises
     ------

@@ -23,6 +23,7 @@ __all__ = [
     "LumpedStructure",
     "Maneuver",
     "Problem",
+    "RigidBodyProblem",
     "Tuning",
     "Uncertainty",
 ]
@@ -366,3 +367,46 @@ class Problem:
         if self.design.inertia is None:
             return self.structure.total_inertia
         return self.design.inertia
+
+
+@dataclass(frozen=True)
+class RigidBodyProblem:
+    """A rest-to-rest three-axis reorientation of a rigid body (``kind = "rigid-body"``).
+
+    Attributes
+    ----------
+    name : str
+        Short identifier.
+    inertia : ndarray, shape (3, 3)
+        Inertia tensor in body axes [kg m^2], symmetric positive definite.
+    torque_limit : ndarray, shape (3,)
+        Per-axis bounds ``|u_i| <= torque_limit[i]`` [N m], each > 0.
+    start, target : ndarray, shape (4,)
+        Start and target attitudes: unit quaternions (Euler parameters), scalar first, of the
+        rotation carrying the inertial frame onto the body frame (the convention of
+        :mod:`slewopt.attitude.kinematics`). Rest at both ends.
+    description : str
+        Free text.
+    units : DisplayUnits
+        The units the problem file used (inertia, torque, angle).
+    source : Path or None
+        The file it was loaded from.
+    """
+
+    name: str
+    inertia: np.ndarray
+    torque_limit: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+    description: str = ""
+    units: DisplayUnits = field(default_factory=DisplayUnits)
+    source: Path | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("inertia", "torque_limit", "start", "target"):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+
+    @property
+    def principal(self) -> bool:
+        """Whether the body axes are principal axes (the inertia tensor is diagonal)."""
+        return bool(np.all(self.inertia == np.diag(np.diag(self.inertia))))
