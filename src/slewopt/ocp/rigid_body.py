@@ -38,6 +38,7 @@ acceleration the bounds allow) is reported beside the optimum.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -579,6 +580,13 @@ def _refine(slew: RigidBodySlew, d0: np.ndarray, signs: np.ndarray, steps: int,
         arc = cache[n]
         x = arc(x, ca.DM(signs[k] * umax), D[k] * tscale)
     g = psi(x)
+    # terminal conditions the arcs cannot move and that already hold (an unactuated axis that
+    # stays at rest) are left out: IPOPT needs independent constraints
+    jac = ca.Function("terminal_jacobian", [D], [g, ca.jacobian(g, D)])
+    g0, j0 = (np.array(v) for v in jac(d0 / tscale))
+    rows = [i for i in range(g0.shape[0])
+            if np.max(np.abs(j0[i])) > 1e-13 or abs(float(g0[i, 0])) > 1e-13]
+    g = g[rows]
     nlp = {"x": D, "f": ca.sum1(D), "g": g}
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.tol": 1e-14, "ipopt.constr_viol_tol": 1e-14, "ipopt.max_iter": 200,
@@ -588,7 +596,8 @@ def _refine(slew: RigidBodySlew, d0: np.ndarray, signs: np.ndarray, steps: int,
     stats = solver.stats()
     ok = bool(stats["success"]) or stats["return_status"] == "Solved_To_Acceptable_Level"
     # physical tf = tscale * sum(D): the multipliers of the same constraints scale with it
-    nu = np.array(sol["lam_g"]).ravel() * tscale
+    nu = np.zeros(6)
+    nu[rows] = np.array(sol["lam_g"]).ravel() * tscale
     return np.array(sol["x"]).ravel() * tscale, nu, ok, str(stats["return_status"])
 
 
@@ -772,6 +781,7 @@ def solve_rigid_min_time(
     col = _Collocation(slew, mesh, t_eig, wscale)
     umax = slew.torque_limit
     candidates: list[RigidCandidate] = []
+    seen: dict[tuple[bytes, float], RigidCandidate] = {}
     best = None
     for label, angle, axis, amp, rseed in _guesses(slew, starts, seed):
         Xg, Tg = _eigenaxis_guess(slew, np.linspace(0, 1, 401), angle, axis)
@@ -803,6 +813,12 @@ def solve_rigid_min_time(
         if d0 is None:
             candidates.append(RigidCandidate(label, tf_c, math.nan, (), why))
             continue
+        key = (signs.tobytes(), round(tf_c / t_eig, 6))
+        if key in seen:  # the same collocation optimum as an earlier start: refined already
+            candidates.append(dataclasses.replace(seen[key], label=label,
+                                                  tf_collocation=tf_c))
+            say(f"{label}: the same optimum as {seen[key].label}")
+            continue
         d, nu, ok, status = _refine(slew, d0, signs, refine_steps, t_eig, wscale)
         if ok:
             d2, s2 = _merge(d, signs, 1e-9 * float(d.sum()))
@@ -816,6 +832,7 @@ def solve_rigid_min_time(
         sw = tuple(int(np.sum(signs[1:, i] != signs[:-1, i])) for i in range(3))
         say(f"{label}: refined tf = {d.sum():.10f} s, switches per axis {sw}")
         candidates.append(RigidCandidate(label, tf_c, float(d.sum()), sw, "ok"))
+        seen[key] = candidates[-1]
         if best is None or d.sum() < best[0].sum() * (1 - 1e-9):
             best = (d, signs, nu, tf_c)
     if best is None:
