@@ -594,7 +594,12 @@ def _refine(slew: RigidBodySlew, d0: np.ndarray, signs: np.ndarray, steps: int,
     solver = ca.nlpsol("refine", "ipopt", nlp, opts)
     sol = solver(x0=d0 / tscale, lbx=0.0, ubx=np.inf, lbg=0.0, ubg=0.0)
     stats = solver.stats()
-    ok = bool(stats["success"]) or stats["return_status"] == "Solved_To_Acceptable_Level"
+    # at tol 1e-14 IPOPT may stop a converged solve for a too small step: accepted when the
+    # terminal conditions hold (the re-simulation and first-order check judge it after)
+    ok = bool(stats["success"]) or (
+        stats["return_status"] in ("Solved_To_Acceptable_Level",
+                                   "Search_Direction_Becomes_Too_Small")
+        and float(np.max(np.abs(np.array(sol["g"])))) < 1e-11)
     # physical tf = tscale * sum(D): the multipliers of the same constraints scale with it
     nu = np.zeros(6)
     nu[rows] = np.array(sol["lam_g"]).ravel() * tscale
