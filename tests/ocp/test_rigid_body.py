@@ -149,3 +149,29 @@ def test_other_commands_refuse_a_rigid_body_problem(capsys):
         slewopt.compare(BW)
     with pytest.raises(ValueError, match="--starts: only for a rigid-body problem"):
         slewopt.min_time(ROOT / "problems" / "tamu1991.toml", starts=2)
+
+
+def test_simulate_flies_eq4_on_the_betts_problem(capsys):
+    """Eq 4 regulates the attitude error target^* beta to the identity; the default A puts
+    the initial attitude torque A |q| (1 + q.q) at the 50 N m limit (q = tan 75 deg)."""
+    code = main(["simulate", str(BETTS), "--law", "eq4", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    q = math.tan(math.radians(75))
+    assert d["A"] == pytest.approx(50 / (q * (1 + q * q)), rel=1e-12)
+    assert d["lyapunov_non_increasing"] and d["lyapunov_rate_error"] < 1e-8
+    assert d["final_error_deg"] < 1e-6 and d["settling_time"] is not None
+    assert max(d["peak_torque"]) <= 50 * (1 + 1e-9)
+
+
+def test_simulate_on_a_rigid_body_refuses_what_it_cannot_fly(capsys):
+    assert main(["simulate", str(BW), "--law", "eq4"]) == 2
+    assert "Rodrigues parameters of Eq 4 are infinite" in capsys.readouterr().err
+    assert main(["simulate", str(BW), "--law", "II"]) == 2
+    assert "a rigid-body problem flies one of eq4, quaternion" in capsys.readouterr().err
+    assert main(["simulate", str(ROOT / "problems" / "two_mass.toml"), "--law", "eq4"]) == 2
+    assert "only for a rigid-body problem" in capsys.readouterr().err
+    assert main(["simulate", str(BW), "--law", "quaternion", "--gains", "1,-2"]) == 2
+    assert "--gains = '1,-2': must be A,k or A,k1,k2,k3" in capsys.readouterr().err
+    assert main(["simulate", str(BW), "--law", "quaternion", "--ideal"]) == 2
+    assert "--ideal: not for a rigid-body problem" in capsys.readouterr().err

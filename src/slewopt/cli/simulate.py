@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.inputs import PAPER_GAINS, gains_si
+from slewopt.jobs.rigid_body import RIGID_LAWS, rigid_simulate
 from slewopt.jobs.simulation import parse_impulses, simulate
 from slewopt.loop.experiment import LAWS
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
+from slewopt.problem.spec import RigidBodyProblem
 
 __all__ = ["PAPER_GAINS", "parse_gains", "parse_impulses", "register", "run"]
 
@@ -15,9 +17,10 @@ def register(sub) -> None:
     """Add the ``simulate`` subcommand."""
     p = sub.add_parser("simulate", help="closed-loop slew with law I, II or Eq 20")
     add_problem_argument(p)
-    p.add_argument("--law", choices=LAWS, required=True,
+    p.add_argument("--law", choices=LAWS + RIGID_LAWS, required=True,
                    help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20 "
-                   "(required, no default)")
+                   "(required, no default); a rigid-body problem flies eq4 (Eq 4, Rodrigues "
+                   "parameters) or quaternion, with --gains A,k or A,k1,k2,k3")
     p.add_argument("--gains", metavar="G1,G2,G3", default=None,
                    help="gains in the problem's torque unit per rad, per rad/s, and "
                    "dimensionless (default: the paper's, 600,800,0 for law I and 3000,800,0 "
@@ -73,7 +76,18 @@ def parse_gains(text: str | None, law: str, torque_unit: str) -> tuple[float, fl
 
 def run(args) -> int:
     """Simulate and print the metrics (text or JSON)."""
-    result = simulate(load(args), args.law, gains=args.gains, alpha=args.alpha, umax=args.umax,
+    problem = load(args, rigid=True)
+    if isinstance(problem, RigidBodyProblem):
+        _refuse_flexible_flags(args)
+        result = rigid_simulate(problem, args.law, gains=args.gains, duration=args.duration)
+        if args.plot:
+            result.plot(args.plot)
+        print(dumps(result.to_dict()) if args.json else result.summary())
+        return 0
+    if args.law in RIGID_LAWS:
+        raise ValueError(f"--law {args.law}: only for a rigid-body problem (kind = "
+                         f"'rigid-body'); {problem.name} flies one of {', '.join(LAWS)}")
+    result = simulate(problem, args.law, gains=args.gains, alpha=args.alpha, umax=args.umax,
                       ideal=args.ideal, seed=args.seed, modes=args.modes, model=args.model,
                       elements=args.elements, duration=args.duration, band=args.band,
                       damping=args.damping, plant=args.plant,
@@ -83,3 +97,21 @@ def run(args) -> int:
         result.plot(args.plot)
     print(dumps(result.to_dict()) if args.json else result.summary())
     return 0
+
+
+def _refuse_flexible_flags(args) -> None:
+    """A rigid-body problem takes --law, --gains, --duration, --json and --plot only."""
+    flags = {"--alpha": args.alpha is not None, "--umax": args.umax is not None,
+             "--ideal": args.ideal, "--modes": args.modes is not None,
+             "--elements": args.elements != DEFAULT_ELEMENTS, "--model": args.model != "fe",
+             "--band": args.band != 0.02, "--damping": args.damping is not None,
+             "--plant": args.plant != "linear", "--allow-unstable": args.allow_unstable,
+             "--open-loop": args.open_loop, "--no-friction": args.no_friction,
+             "--impulse": bool(args.impulse), "--seed": args.seed != 0}
+    for flag, given in flags.items():
+        if given:
+            raise ValueError(f"{flag}: not for a rigid-body problem (it takes --law "
+                             f"{'/'.join(RIGID_LAWS)}, --gains, --duration)")
+    if args.law not in RIGID_LAWS:
+        raise ValueError(f"--law {args.law}: a rigid-body problem flies one of "
+                         f"{', '.join(RIGID_LAWS)}")
