@@ -19,11 +19,12 @@ The pipeline, for each of several starting guesses:
    separated by switches, a switch placed where the interval averages put it. The union of the
    switch times cuts ``[0, tf]`` into arcs on which every torque is constant at a bound.
 3. **Switch-time refinement.** The arcs' durations are the unknowns (``tf`` their sum); each arc
-   is integrated by classical RK4 with a fixed number of steps (``refine_steps`` in all, about
-   1e-3 of the eigenaxis time per step); IPOPT with exact second derivatives minimizes
-   ``tf`` subject to the six terminal conditions. Stationarity in the durations is the
-   vanishing of the switching functions at the switches. The RK4 error is estimated by solving
-   again with twice the steps (``tf_error_estimate``).
+   is integrated by classical RK4 with a fixed number of steps (``refine_steps`` over the
+   slew, shared among the arcs by length); IPOPT (limited-memory Hessian, exact Jacobian,
+   tolerance 1e-14) minimizes ``tf`` subject to the six terminal conditions. Stationarity in the
+   durations is the vanishing of the switching functions at the switches. The best start is
+   solved again with twice the steps, which gives the answer and the RK4 error estimate
+   ``|tf(2n) - tf(n)|`` (``tf_error_estimate``).
 4. **Verification.** An independent re-simulation (SciPy DOP853, ``rtol = 1e-12``, restarted at
    every switch) of the refined torques gives the terminal attitude error (principal angle) and
    rate; the costates are integrated backward from the refinement's terminal multipliers
@@ -280,7 +281,7 @@ class RigidMinTimeResult:
     mesh : int
         Collocation intervals.
     refine_steps : int
-        RK4 steps of the refinement.
+        RK4 steps of the final refinement (twice those of the starts').
     solve_seconds : float
         Wall time of the whole pipeline [s].
     verified : bool
@@ -880,6 +881,7 @@ def solve_rigid_min_time(
         norm_error=float(abs(np.linalg.norm(x[-1, :4]) - 1)), hamiltonian=hmax,
         sign_agreement=agree, sigma_at_switches=at_sw, t=t, x=x, u=u, sigma=sigma,
         candidates=tuple(candidates), local_optima=tuple(optima), mesh=mesh,
-        refine_steps=refine_steps, solve_seconds=time.perf_counter() - clock,
+        refine_steps=2 * refine_steps if ok2 else refine_steps,
+        solve_seconds=time.perf_counter() - clock,
         verified=not reasons, tolerance=tolerance, reasons=tuple(reasons))
 
