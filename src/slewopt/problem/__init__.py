@@ -12,7 +12,7 @@ _HOME = {
     "to_display": "slewopt.problem.units",
     **{name: "slewopt.problem.spec" for name in (
         "BeamSpec", "DesignModel", "DisplayUnits", "Experiment", "HubBeamStructure",
-        "LumpedStructure", "Maneuver", "Problem")},
+        "LumpedStructure", "Maneuver", "Problem", "RigidBodyProblem")},
 }
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "Maneuver",
     "Problem",
     "ProblemError",
+    "RigidBodyProblem",
     "load_problem",
     "parse_problem",
     "parse_quantity",
