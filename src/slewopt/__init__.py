@@ -9,8 +9,8 @@ command line, and returns a result with ``summary()``, ``to_dict()``, ``save()``
     print(slewopt.simulate(problem, law="II").summary())
 
 :func:`load_problem`, :func:`min_time`, :func:`compare`, :func:`surfaces`, :func:`simulate`,
-:func:`tune`, :func:`validate` and :func:`load_result` are imported on first use (so
-``import slewopt.problem`` stays light).
+:func:`reference`, :func:`tune`, :func:`validate` and :func:`load_result` are imported on first
+use (so ``import slewopt.problem`` stays light).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ _FRONT_DOOR = {
     "frontier": "slewopt.jobs.frontier",
     "surfaces": "slewopt.jobs.surface_maps",
     "simulate": "slewopt.jobs.simulation",
+    "reference": "slewopt.jobs.reference",
     "tune": "slewopt.jobs.tuning",
     "validate": "slewopt.jobs.tuning",
     "load_result": "slewopt.results",
