@@ -7,6 +7,7 @@ from slewopt.jobs.inputs import PAPER_GAINS, gains_si
 from slewopt.jobs.simulation import parse_impulses, simulate
 from slewopt.loop.experiment import LAWS
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
+from slewopt.references.spec import SPEC_HELP
 
 __all__ = ["PAPER_GAINS", "parse_gains", "parse_impulses", "register", "run"]
 
@@ -16,7 +17,7 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="closed-loop slew with law I, II or Eq 20")
     add_problem_argument(p)
     p.add_argument("--law", choices=LAWS, required=True,
-                   help="I: fixed-point; II: rigid torque-shaped reference; exact: Eq 20 "
+                   help="I: fixed-point; II: rigid reference (Eq 17); exact: Eq 20 "
                    "(required, no default)")
     p.add_argument("--gains", metavar="G1,G2,G3", default=None,
                    help="gains in the problem's torque unit per rad, per rad/s, and "
@@ -60,6 +61,14 @@ def register(sub) -> None:
     p.add_argument("--impulse", action="append", default=[], metavar="T,J",
                    help="impulsive hub disturbance at T s of J (problem's torque unit * s), "
                    "e.g. 1.5,10; repeatable")
+    p.add_argument("--reference", default=None, metavar="SPEC",
+                   help="the reference law II or exact flies: " + SPEC_HELP
+                   + " (values in the problem's units; default torque-shaped; law I has none)")
+    p.add_argument("--save-reference", default=None, metavar="FILE.csv",
+                   help="write the reference (time, torque, torque rate, rigid angle and rate, "
+                   "the flexible reference's outputs) as CSV in the problem's units")
+    p.add_argument("--save-reference-rate", type=float, default=None, metavar="HZ",
+                   help="sample rate of --save-reference (default: the loop's sample rate)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE",
                    help="save the histories (PNG, PDF, SVG; default: none)")
@@ -78,7 +87,9 @@ def run(args) -> int:
                       elements=args.elements, duration=args.duration, band=args.band,
                       damping=args.damping, plant=args.plant,
                       allow_unstable=args.allow_unstable, open_loop=args.open_loop,
-                      no_friction=args.no_friction, impulse=args.impulse)
+                      no_friction=args.no_friction, impulse=args.impulse,
+                      reference=args.reference, save_reference=args.save_reference,
+                      save_reference_rate=args.save_reference_rate)
     if args.plot:
         result.plot(args.plot)
     print(dumps(result.to_dict()) if args.json else result.summary())

@@ -423,7 +423,7 @@ def build_reference(problem: Problem, spec: str | ReferenceSpec, modal: ModalMod
     name = spec.name
     if spec.name in ("torque-shaped", "versine"):
         alpha = float(spec.get("alpha", m.alpha))
-        umax = float(spec.get("umax", u_lim * k_eff)) / k_eff
+        umax = u_lim if spec.get("umax") is None else float(spec.get("umax")) / k_eff
         params = {"alpha": alpha} | ({"umax": umax * k_eff} if spec.name == "torque-shaped"
                                      else {})
         family = TorqueShapedProfile if spec.name == "torque-shaped" else VersineProfile

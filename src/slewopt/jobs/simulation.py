@@ -7,13 +7,16 @@ loop of ``[experiment]`` (its sample rate, sensors, friction, disturbances and t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Sequence
 
 import numpy as np
 
+from slewopt._io import check_output_path
 from slewopt.design.sampled import critical_damping, sampled_loop_stability
+from slewopt.design.sweeps import mu_times
 from slewopt.jobs.checks import (
     check_elements,
     check_fraction,
@@ -24,13 +27,16 @@ from slewopt.jobs.checks import (
     stable_gains,
 )
 from slewopt.jobs.inputs import as_problem, gains_display, refuse_rate_limit, with_damping
+from slewopt.jobs.reference import SlewReference, build_reference
 from slewopt.loop.continuous import closed_loop_matrix
 from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
 from slewopt.loop.laws import Gains
+from slewopt.loop.lyapunov import mu_history
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
+from slewopt.references.spec import DEFAULT_REFERENCE, ReferenceSpec, parse_reference_spec
 from slewopt.results import JobResult, text_table
 
 __all__ = ["PLANTS", "Simulation", "parse_impulses", "simulate"]
@@ -111,6 +117,12 @@ class Simulation(JobResult):
                          f"{d['peak_root_moment']:.1f}"])
             rows.append([f"peak tip deflection [{u['peak_tip_deflection']}]",
                          f"{d['peak_tip_deflection']:.3f}"])
+        if "reference" in d:
+            rows.append([f"reference time [s] ({d['reference_name']})",
+                         f"{d['reference_tf_s']:.4f}"])
+        mu_key = "mu_max_deg_s" if "mu_max_deg_s" in d else "mu_max" if "mu_max" in d else None
+        if mu_key is not None:
+            rows.append([f"max mu of Eq 22 [{u[mu_key]}]", f"{d[mu_key]:.4g}"])
         if open_loop:
             rows.append(["loop", "open (no feedback)"])
         elif continuous:
@@ -153,7 +165,10 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", duration: float | None = None,
              band: float = 0.02, damping: float | None = None, plant: str = "linear",
              allow_unstable: bool = False, open_loop: bool = False, no_friction: bool = False,
-             impulse: Sequence[str | Sequence[float]] = ()) -> Simulation:
+             impulse: Sequence[str | Sequence[float]] = (),
+             reference: str | os.PathLike | ReferenceSpec | None = None,
+             save_reference: str | os.PathLike | None = None,
+             save_reference_rate: float | None = None) -> Simulation:
     """Fly the problem's slew in closed loop (``slewopt simulate``).
 
     Parameters
@@ -202,6 +217,17 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
     impulse : sequence
         Impulsive hub disturbances ``T,J`` (a text, or a pair): at ``T`` s, of ``J`` in the
         problem's torque unit times s.
+    reference : str, path or ReferenceSpec, optional
+        The reference law II or exact flies (:mod:`slewopt.references.spec`: ``torque-shaped``,
+        ``bang-bang``, ``versine``, ``zv``, ``zvd``, ``zvdd``, ``ei``, ``mintime``,
+        ``frontier:rate=R``, ``robust``, ``robust-models:uncertainty`` or a CSV/NPZ torque
+        file), designed by :func:`slewopt.jobs.reference.build_reference` on the structure as
+        modelled (rigid + ``modes`` modes); default the problem's torque-shaped profile. Law I
+        flies none (only the default is accepted).
+    save_reference : str or path, optional
+        Write the reference as CSV (:meth:`~slewopt.jobs.reference.SlewReference.save_csv`).
+    save_reference_rate : float, optional
+        Sample rate of that CSV [Hz] (default: the loop's, ``experiment.sample_rate``).
 
     Returns
     -------
@@ -220,6 +246,30 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                              "reference torque shape)")
         if not 0 <= alpha <= 0.25:
             raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
+    spec = None if reference is None else parse_reference_spec(reference)
+    if law == "I":
+        if spec is not None and spec.text != DEFAULT_REFERENCE:
+            raise ValueError(f"--reference {spec.text}: law I flies no reference (it regulates "
+                             "to the target); use --law II or exact")
+        if save_reference is not None:
+            raise ValueError("--save-reference: law I flies no reference; use --law II or exact")
+        spec = None
+    if save_reference is not None:
+        check_output_path(save_reference, "--save-reference", ("csv",))
+        if save_reference_rate is not None:
+            check_positive(save_reference_rate, "--save-reference-rate", "Hz")
+        if spec is None:
+            spec = parse_reference_spec(DEFAULT_REFERENCE)
+    elif save_reference_rate is not None:
+        raise ValueError("--save-reference-rate: only with --save-reference")
+    if alpha is not None and spec is not None:
+        if spec.name not in ("torque-shaped", "versine"):
+            raise ValueError(f"--alpha = {alpha:g}: shapes the torque-shaped and versine "
+                             f"references, not --reference {spec.text}")
+        if spec.get("alpha") is not None:
+            raise ValueError(f"--alpha = {alpha:g} with --reference {spec.text}: give alpha "
+                             "once")
+        spec = parse_reference_spec(f"{spec.text}{',' if spec.params else ':'}alpha={alpha!r}")
     band = check_fraction(band, "--band")
     seed = check_int(seed, "--seed", 0)
     elements = check_elements(elements)
@@ -251,24 +301,33 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                          f"plant is built from the finite elements (its higher-order terms need "
                          f"their shape functions); use --model fe (the default) or --plant "
                          f"linear")
+    if plant == "linear" and model not in MODEL_KINDS:
+        raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
+    # the design model: the structure as modelled (its own damping), as Fig 7 and Eq 20 use
+    design = modal_model(base, modes, model if plant == "linear" else "fe", elements)
+    built: SlewReference | None = None
+    fly: dict = {"alpha": alpha, "u_max": u_max}
+    if spec is not None:
+        # the references are designed with the actuator's torque limit (--umax when given)
+        designed = base if u_max is None else dataclasses.replace(
+            base, maneuver=dataclasses.replace(base.maneuver, torque_limit=u_max))
+        built = build_reference(designed, spec, design, elements=elements)
+        fly = {"u_max": u_max, **built.run_kwargs()}
     if plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
 
         with flag_names(duration="--duration"):
             result = run_problem_nonlinear(prob, law, gset, n_elements=elements,
-                                           n_flexible=modes, hot=True, ideal=ideal, alpha=alpha,
-                                           u_max=u_max, seed=seed, duration=duration,
-                                           band_fraction=band)
+                                           n_flexible=modes, hot=True, ideal=ideal, seed=seed,
+                                           duration=duration, band_fraction=band, **fly)
         modal = result.modal
     else:
-        if model not in MODEL_KINDS:
-            raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
-        modal = modal_model(prob, modes, model, elements)
+        modal = (design if prob.structure.damping_ratio == base.structure.damping_ratio
+                 else modal_model(prob, modes, model, elements))
         with flag_names(duration="--duration"):
-            result = run_problem(prob, modal, law, gset, ideal=ideal, alpha=alpha, u_max=u_max,
-                                 seed=seed, duration=duration, band_fraction=band,
-                                 impulses=impulses, friction=not no_friction,
-                                 open_loop=open_loop)
+            result = run_problem(prob, modal, law, gset, ideal=ideal, seed=seed,
+                                 duration=duration, band_fraction=band, impulses=impulses,
+                                 friction=not no_friction, open_loop=open_loop, **fly)
     met = result.metrics.member(0)
     cfg = result.config
     continuous = ideal and plant == "linear"  # the nonlinear ideal run is sampled
@@ -317,6 +376,28 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                   "gains": f"{u.torque}/rad, {u.torque}*s/rad, -" if r.rotation
                   else f"{u.torque}/m, {u.torque}*s/m, -"},
     }
+    if law != "I":
+        # the profile flown: law II's rigid one, or Eq 20's (for the model's inertia)
+        ref_prof = result.reference.profile if built is None else (
+            built.rigid if law == "II" else built.flexible)
+        d["reference"] = DEFAULT_REFERENCE if spec is None else spec.text
+        d["reference_name"] = "torque-shaped" if built is None else built.name
+        d["reference_tf_s"] = float(ref_prof.tf)
+    mu_arrays = {}
+    if law == "II" and not open_loop and gset.g2 > 0:
+        t_mu = mu_times(ref_prof.tf)
+        mu, mu_top = mu_history(design, ref_prof, gset, base.beam_inertia, t_mu)
+        mu_key = "mu_max_deg_s" if r.rotation else "mu_max"
+        d[mu_key] = float(r.pos(mu_top))
+        d["units"][mu_key] = r.rate
+        d["mu_model"] = f"rigid + {design.n_modes - 1} modes, as modelled (damping "
+        d["mu_model"] += f"{base.structure.damping_ratio:g})"
+        mu_arrays = {"mu_t": t_mu, "mu": mu}
+    if save_reference is not None:
+        # the flexible columns: Eq 20's reference as flown, on the run's design model
+        path = built.save_csv(save_reference, save_reference_rate, modal=modal)
+        d["saved_reference"] = str(path)
     h = result.history
-    arrays = {"t": h.t, "theta": h.theta[0], "rate": h.rate[0], "torque": h.torque[0]}
+    arrays = {"t": h.t, "theta": h.theta[0], "rate": h.rate[0], "torque": h.torque[0],
+              **mu_arrays}
     return Simulation(d, arrays, (result, prob.units, r))

@@ -54,6 +54,7 @@ from slewopt.ocp.solve import TRANSCRIPTIONS
 from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
+from slewopt.references.spec import DEFAULT_REFERENCE, SPEC_HELP, parse_reference_spec
 from slewopt.references.torque_shaped import TorqueShapedProfile
 from slewopt.sweep.errors import SweepSpecError
 
@@ -124,7 +125,8 @@ OPTIONS: dict[str, dict[str, _Opt]] = {
                  "band": _Opt("float", 0.02, ">0"),
                  "plant": _Opt("str", "linear", choices=("linear", "nonlinear")),
                  "allow_unstable": _Opt("bool", False), "no_friction": _Opt("bool", False),
-                 "open_loop": _Opt("bool", False)},
+                 "open_loop": _Opt("bool", False),
+                 "reference": _Opt("reference", None, nullable=True)},
     "validate": {"law": _Opt("str", None, choices=("I", "II")), **_SIM_SHARED,
                  "ref_umax": _Opt("float", None, ">0", nullable=True),
                  "modes": _modes(), "elements": _elements(12),
@@ -157,6 +159,8 @@ def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, opt in schema.items():
         name = f"options.{key}"
+        if key not in given and opt.kind == "reference":
+            continue  # left out when unset, so the tasks' keys stay those of before it existed
         if key not in given:
             if opt.default is None and not opt.nullable:
                 raise SweepSpecError(name, None, f"missing required option of job {job!r}"
@@ -174,6 +178,18 @@ def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
             v = float(v) if ok else v
         elif opt.kind == "bool":
             ok, what = isinstance(v, bool), "true or false"
+        elif opt.kind == "reference":
+            if not isinstance(v, str):
+                raise SweepSpecError(name, v, f"must be a reference spec text: {SPEC_HELP}")
+            try:
+                spec = parse_reference_spec(v)
+            except ValueError as exc:
+                raise SweepSpecError(name, v, str(exc)) from None
+            if spec.is_file:
+                raise SweepSpecError(name, v, "a reference file is not allowed in a sweep (its "
+                                     "contents are not part of the tasks' keys, so a changed "
+                                     "file would reuse stale results); use a named reference")
+            ok, what, v = True, "", spec.text
         elif opt.kind == "str":
             ok, what = isinstance(v, str) and v in opt.choices, f"one of {', '.join(opt.choices)}"
         elif opt.kind == "floats":
@@ -194,6 +210,10 @@ def check_options(job: str, given: dict[str, Any]) -> dict[str, Any]:
         if opt.kind in ("int", "float") and not test(v):
             raise SweepSpecError(name, given[key], msg)
         out[key] = v
+    ref = out.get("reference")
+    if ref is not None and out.get("law") == "I" and ref != DEFAULT_REFERENCE:
+        raise SweepSpecError("options.reference", given["reference"], "law I flies no "
+                             "reference (it regulates to the target); use law II or exact")
     return out
 
 
@@ -298,7 +318,7 @@ def job_simulate(problem: Problem, opts: dict, *, histories: bool = False) -> Jo
                    elements=opts["elements"], model=opts["model"], duration=opts["duration"],
                    band=opts["band"], damping=opts["damping"], plant=opts["plant"],
                    allow_unstable=opts["allow_unstable"], no_friction=opts["no_friction"],
-                   open_loop=opts["open_loop"])
+                   open_loop=opts["open_loop"], reference=opts.get("reference"))
     d = res.data
     r = readout(problem)
     names = _metric_columns(problem)
@@ -318,6 +338,12 @@ def job_simulate(problem: Problem, opts: dict, *, histories: bool = False) -> Jo
     loop = d.get("sampled_loop")
     if loop is not None:
         cols["spectral_radius"] = loop["spectral_radius"]
+    if opts.get("reference") is not None:  # the reference's time and Eq 22 bound
+        if "reference_tf_s" in d:
+            cols["reference_tf_s"] = d["reference_tf_s"]
+        mu = "mu_max_deg_s" if "mu_max_deg_s" in d else "mu_max" if "mu_max" in d else None
+        if mu is not None:
+            cols[mu if r.rotation else f"mu_max_{unit_suffix(r.position)}_s"] = d[mu]
     hist = {k: np.asarray(v) for k, v in res.arrays.items()} if histories else None
     return JobResult("ok", {k: float(v) for k, v in cols.items()}, histories=hist)
 
