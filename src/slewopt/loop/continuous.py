@@ -515,8 +515,8 @@ def _advance_expm(loop: _Loop, phase: int, t: float, s: np.ndarray, t1: float,
             break
         done += cnt
         y = Y[-1]
-    if not hit:
-        ye = scipy.linalg.expm(ph.Ma * total) @ y0  # directly, not through the powers
+    if not hit:  # directly, not through the powers (one step: E is that exponential)
+        ye = (E if E is not None and nsteps == 1 else scipy.linalg.expm(ph.Ma * total)) @ y0
     sel = grid[grid <= te]
     out = (propagate_autonomous(ph.Ma, y0, sel - t)[:, :N].T if sel.size
            else np.zeros((N, 0)))

@@ -9,6 +9,7 @@ a rest-to-rest slew only when it ends at rest on the target (:func:`rest_errors`
 
 from __future__ import annotations
 
+import bisect
 import csv
 import math
 import re
@@ -93,6 +94,7 @@ class PiecewiseLinearProfile(Profile):
         ang = np.concatenate([[0.0], np.cumsum(mom[:-1] * dt + 0.5 * u[:-1] * dt**2
                                                + s * dt**3 / 6.0)])
         object.__setattr__(self, "_knots", (s, mom, ang))
+        object.__setattr__(self, "_times_list", t.tolist())
         object.__setattr__(self, "tf", float(t[-1]))
         object.__setattr__(self, "u_max", float(np.max(np.abs(u))))
         object.__setattr__(self, "angle", float(ang[-1] / self.inertia))
@@ -104,8 +106,15 @@ class PiecewiseLinearProfile(Profile):
 
     @property
     def peak_momentum(self) -> float:
-        """``max |int_0^t u|`` [N m s]."""
-        return float(np.max(np.abs(self._knots[1])))
+        """``max |int_0^t u|`` [N m s] (at a knot, or where the torque changes sign)."""
+        s, mom, _ = self._knots
+        u = self.torques
+        best = float(np.max(np.abs(mom)))
+        k = np.flatnonzero(u[:-1] * u[1:] < 0)  # a sign change inside the interval
+        if k.size:
+            tau = -u[k] / s[k]
+            best = max(best, float(np.max(np.abs(mom[k] + u[k] * tau + 0.5 * s[k] * tau**2))))
+        return best
 
     def segments(self) -> tuple[Segment, ...]:
         t, u = self.times, self.torques
@@ -114,6 +123,21 @@ class PiecewiseLinearProfile(Profile):
         return lead + tuple(Segment(float(a), float(b), (float(v), float(k)))
                             for a, b, v, k in zip(t[:-1], t[1:], u[:-1], s, strict=True))
 
+    def _scalar_states(self, t: float) -> tuple[float, float, float]:
+        """:meth:`states` at one time, in plain floats (the continuous loop asks per piece)."""
+        times = self.times
+        if t < times[0]:
+            return self.start, 0.0, 0.0
+        if t >= self.tf:
+            return self.start + self.angle, 0.0, 0.0
+        s, mom, ang = self._knots
+        i = min(bisect.bisect_right(self._times_list, t) - 1, times.size - 2)
+        d = t - float(times[i])
+        u, k, h, a = float(self.torques[i]), float(s[i]), float(mom[i]), float(ang[i])
+        j = self.inertia
+        return (self.start + (a + h * d + 0.5 * u * d**2 + k * d**3 / 6.0) / j,
+                (h + u * d + 0.5 * k * d**2) / j, (u + k * d) / j)
+
     def torque(self, t: ArrayLike) -> FloatOrArray:
         tt, scalar = as_time_array(t)
         inside = (tt >= self.times[0]) & (tt < self.tf)
@@ -121,6 +145,8 @@ class PiecewiseLinearProfile(Profile):
         return as_output(out, scalar)
 
     def states(self, t: ArrayLike) -> tuple[FloatOrArray, FloatOrArray, FloatOrArray]:
+        if isinstance(t, float | int) and not isinstance(t, bool) and math.isfinite(t):
+            return self._scalar_states(float(t))
         tt, scalar = as_time_array(t)
         times, u = self.times, self.torques
         s, mom, ang = self._knots
@@ -138,19 +164,20 @@ class PiecewiseLinearProfile(Profile):
         return as_output(th, scalar), as_output(rate, scalar), as_output(acc, scalar)
 
 
-def check_table(t: np.ndarray, u: np.ndarray, what: str) -> None:
-    """Refuse a torque table that is not a finite, strictly increasing history (one line)."""
+def check_table(t: np.ndarray, u: np.ndarray, what: str, row0: int = 1) -> None:
+    """Refuse a torque table that is not a finite, strictly increasing history (one line);
+    ``row0`` is the row number errors give the first sample (2 below a CSV header)."""
     if t.size != u.size:
         raise ValueError(f"{what}: {t.size} times but {u.size} torques")
     if t.size < 2:
         raise ValueError(f"{what}: {t.size} sample(s); a torque history needs at least 2")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise ValueError(f"{what}: time {t[bad[0]]!r} at row {bad[0] + 1} is not a finite "
+        raise ValueError(f"{what}: time {t[bad[0]]:g} at row {bad[0] + row0} is not a finite "
                          "number (times must be finite and strictly increasing)")
     bad = np.flatnonzero(~np.isfinite(u))
     if bad.size:
-        raise ValueError(f"{what}: torque {u[bad[0]]!r} at row {bad[0] + 1} (t = {t[bad[0]]:g} "
+        raise ValueError(f"{what}: torque {u[bad[0]]:g} at row {bad[0] + row0} (t = {t[bad[0]]:g} "
                          "s) is not a finite number")
     if t[0] < 0:
         raise ValueError(f"{what}: first time {t[0]:g} s is negative; times start at >= 0")
@@ -158,7 +185,7 @@ def check_table(t: np.ndarray, u: np.ndarray, what: str) -> None:
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         k = bad[0]
-        raise ValueError(f"{what}: times are not strictly increasing: row {k + 2} has t = "
+        raise ValueError(f"{what}: times are not strictly increasing: row {k + 1 + row0} has t = "
                          f"{t[k + 1]:g} s after {t[k]:g} s")
 
 
@@ -262,7 +289,7 @@ def read_torque_table(path: str | Path, torque_unit: str, *, dimension: str = "t
             raise ValueError(f"{what}: row {k + 2} ({', '.join(r)}): the time and torque must "
                              "be numbers") from None
     t, u = t * kt, u * ku
-    check_table(t, u, what)
+    check_table(t, u, what, row0=2)
     return t, u
 
 
