@@ -131,8 +131,15 @@ def test_the_export_reads_back_as_a_file_reference(problem, tmp_path):
     np.testing.assert_allclose(table["theta_flexible [deg]"], np.degrees(r.output("theta")),
                                rtol=1e-12)
     back = slewopt.reference(problem, path, modes=3, elements=8)
-    np.testing.assert_allclose(back.rigid.torque(t[:-1]), ref.rigid.torque(t[:-1]), rtol=1e-12)
+    fix = back.data["rest"]["correction_peak"] / k  # SI
+    np.testing.assert_allclose(back.rigid.torque(t[:-1]), ref.rigid.torque(t[:-1]), rtol=1e-12,
+                               atol=1.0001 * fix)
     assert back.data["rest"]["rate"] < 1e-7 and abs(back.data["rest"]["angle"]) < 1e-6
+    # the sampling's residual is removed: exactly at rest on the target, by a tiny correction
+    assert back.data["rest"]["correction_peak"] < 1e-6 * 400
+    assert back.rigid.net_impulse == pytest.approx(0.0, abs=1e-12)
+    assert back.rigid.angle == pytest.approx(problem.maneuver.angle, rel=1e-12)
+    assert back.rigid.torque(0.0) == 0.0 and back.rigid.torques[-1] == 0.0
     assert [p.name for p in tmp_path.iterdir()] == ["ref.csv"]  # no temporary left over
 
 
@@ -142,7 +149,7 @@ def test_files_not_at_rest_or_over_the_limit_are_refused_with_the_numbers(proble
     with pytest.raises(ValueError) as e:
         slewopt.reference(problem, coarse, modes=3, elements=8)
     msg = str(e.value)
-    assert "\n" not in msg and "net impulse" in msg and "at most 1e-07" in msg
+    assert "\n" not in msg and "net impulse" in msg and "at most 1e-05" in msg
     ts = slewopt.reference(problem, "torque-shaped", modes=3, elements=8)
     t = np.linspace(0.0, ts.tf, 5001)
     u = ts.rigid.torque(t) * to_display(1.0, "ozf*in")

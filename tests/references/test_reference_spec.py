@@ -13,6 +13,7 @@ from slewopt.references.spec import (
 )
 from slewopt.references.tabulated import (
     PiecewiseLinearProfile,
+    at_rest,
     read_torque_table,
     rest_errors,
 )
@@ -151,3 +152,17 @@ def test_bad_tables_are_one_line_errors(tmp_path, text, words):
         assert w in msg
     with pytest.raises(ValueError, match="no such file"):
         read_torque_table(tmp_path / "none.csv", "N*m")
+
+
+def test_at_rest_removes_a_small_residual_exactly_and_leaves_the_ends():
+    t = np.linspace(0.0, 2.0, 41)
+    u = np.sin(np.pi * t) * (1.0 + 1e-4 * t)  # a sine slew, slightly off rest
+    p = PiecewiseLinearProfile(t, u, 0.5)
+    target = 2.0 / np.pi / 0.5 * (1 - 1e-5)  # int int sin(pi t) = 2 / pi
+    fixed, peak = at_rest(p, target)
+    assert rest_errors(p, target)[0] > 1e-6
+    assert fixed.net_impulse == pytest.approx(0.0, abs=1e-14)
+    assert fixed.angle == pytest.approx(target, rel=1e-13)
+    assert fixed.torques[0] == u[0] and fixed.torques[-1] == u[-1]
+    assert peak == pytest.approx(np.max(np.abs(fixed.torques - u)))
+    assert 0 < peak < 5e-3  # the size of the residual it removes

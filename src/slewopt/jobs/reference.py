@@ -24,8 +24,11 @@ A file (CSV or NPZ of time and torque, in the problem's units) is a piecewise-li
 the design inertia and must end at rest on the target (net impulse within
 :data:`~slewopt.references.tabulated.RATE_TOLERANCE` of the peak momentum, angle within
 :data:`~slewopt.references.tabulated.ANGLE_TOLERANCE` of the slew), else it is refused with the
-numbers; ``flexible`` is the same torque scaled by ``J_model / J_design`` (identical when the
-problem gives no ``[design] inertia``), which ends at rest on the target for the model.
+numbers; what remains within them (the sampling's residual) is removed exactly by a small
+smooth torque over the table, zero at its ends (:func:`~slewopt.references.tabulated.at_rest`;
+its peak is ``data["rest"]["correction_peak"]``). ``flexible`` is that torque scaled by
+``J_model / J_design`` (identical when the problem gives no ``[design] inertia``), which ends
+at rest on the target for the model.
 """
 
 from __future__ import annotations
@@ -70,6 +73,7 @@ from slewopt.references.tabulated import (
     ANGLE_TOLERANCE,
     RATE_TOLERANCE,
     PiecewiseLinearProfile,
+    at_rest,
     read_torque_table,
     rest_errors,
 )
@@ -280,12 +284,14 @@ class SlewReference(JobResult):
         eff, pos = units["peak_torque"], units["position"]
         k_eff, k_pos = to_display(1.0, eff), to_display(1.0, pos)
         th, w, _ = rigid.states(t)
+        e, p = (("torque", "theta") if d.get("coordinate", "rotation") == "rotation"
+                else ("force", "position"))
         cols = {"time": ("s", t),
-                "torque": (eff, np.asarray(rigid.torque(t)) * k_eff),
-                "torque_rate": (f"{eff}/s", _rate_at(rigid, t) * k_eff),
-                "theta_rigid": (pos, np.asarray(th) * k_pos),
+                e: (eff, np.asarray(rigid.torque(t)) * k_eff),
+                f"{e}_rate": (f"{eff}/s", _rate_at(rigid, t) * k_eff),
+                f"{p}_rigid": (pos, np.asarray(th) * k_pos),
                 "rate_rigid": (f"{pos}/s", np.asarray(w) * k_pos),
-                "torque_flexible": (eff, np.asarray(flex.torque(t)) * k_eff)}
+                f"{e}_flexible": (eff, np.asarray(flex.torque(t)) * k_eff)}
         design = self.modal if modal is None else modal
         r = open_loop_response(design, flex, times=t)
         out_units = d["output_units"]
@@ -299,7 +305,9 @@ class SlewReference(JobResult):
     def save_csv(self, path: str | os.PathLike, rate: float | None = None, *,
                  duration: float | None = None, modal: ModalModel | None = None) -> Path:
         """Write :meth:`sampled` as CSV (one header row ``name [unit]``, no comment lines;
-        written atomically); it reads back as a file reference and with ``pandas.read_csv``."""
+        written atomically); it reads back as a file reference and with ``pandas.read_csv``.
+        A translation problem's columns say ``force`` and ``position`` for ``torque`` and
+        ``theta``."""
         cols = self.sampled(rate, duration=duration, modal=modal)
         header = ",".join(f"{k} [{u}]" for k, (u, _) in cols.items())
         data = np.column_stack([v for _, v in cols.values()])
@@ -325,6 +333,8 @@ class SlewReference(JobResult):
         if d.get("rest") is not None:
             rows.append(["net impulse / peak momentum", f"{d['rest']['rate']:.2e}"])
             rows.append(["angle miss / slew", f"{d['rest']['angle']:+.2e}"])
+            rows.append([f"removed by a correction of at most [{u['peak_torque']}]",
+                         f"{d['rest']['correction_peak']:.3g}"])
         params = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                            for k, v in d["parameters"].items())
         head = (f"{d['problem']}: reference {d['name']} (spec {d['spec']!r}"
@@ -505,15 +515,17 @@ def build_reference(problem: Problem, spec: str | ReferenceSpec, modal: ModalMod
             pos = r.position
             raise ValueError(
                 f"reference {spec.text!r}: does not end at rest on the target with the design "
-                f"inertia {j_design * to_display(1.0, units.inertia):.6g} {units.inertia}: net "
+                f"{'inertia' if r.rotation else 'mass'} "
+                f"{j_design * to_display(1.0, units.inertia):.6g} {units.inertia}: net "
                 f"impulse {rigid.net_impulse * k_eff:.6g} {units.torque}*s ({e_rate:.2e} of the "
                 f"peak momentum, at most {RATE_TOLERANCE:g}), angle reached "
                 f"{r.pos(rigid.start + rigid.angle):.9g} {pos} against the target "
                 f"{r.pos(m.final):.9g} {pos} ({e_angle:+.2e} of the slew, at most "
                 f"{ANGLE_TOLERANCE:g})")
-        flexible = PiecewiseLinearProfile(t, u * (j_model / j_design), j_model, m.start,
-                                          name=name)
-        rest = {"rate": e_rate, "angle": e_angle}
+        rigid, fix = at_rest(rigid, m.angle)
+        flexible = PiecewiseLinearProfile(rigid.times, rigid.torques * (j_model / j_design),
+                                          j_model, m.start, name=name)
+        rest = {"rate": e_rate, "angle": e_angle, "correction_peak": fix * k_eff}
     tg = np.linspace(0.0, rigid.tf, 2001)
     th, w, _ = rigid.states(tg)
     k_in = to_display(1.0, units.inertia)
@@ -530,6 +542,7 @@ def build_reference(problem: Problem, spec: str | ReferenceSpec, modal: ModalMod
         "certified": certified, "terminal_error": terminal, "rest": rest,
         "n_flexible": modal.n_modes - 1, "sample_rate_hz": problem.experiment.sample_rate,
         "beam_inertia_si": problem.beam_inertia, "output_units": out_units,
+        "coordinate": "rotation" if r.rotation else "translation",
         "units": {"tf": "s", "tf_flexible": "s", "peak_torque": units.torque,
                   "peak_rate": f"{units.torque}/s", "rigid_inertia": units.inertia,
                   "flexible_inertia": units.inertia, "design_inertia": units.inertia,

@@ -4,7 +4,10 @@ A torque history measured on hardware or computed by another tool (CSV or NPZ of
 torque) becomes a :class:`PiecewiseLinearProfile`: linear between the samples, zero before the
 first and after the last, its rigid states the exact integrals of that torque. It is accepted as
 a rest-to-rest slew only when it ends at rest on the target (:func:`rest_errors`,
-:data:`RATE_TOLERANCE`, :data:`ANGLE_TOLERANCE`).
+:data:`RATE_TOLERANCE`, :data:`ANGLE_TOLERANCE`); the residual within those tolerances (the
+sampling's) is then removed exactly by a small smooth torque over the table, zero at its ends
+(:func:`at_rest`, reported by the callers), so that the states flown are a true rest-to-rest
+slew.
 """
 
 from __future__ import annotations
@@ -30,13 +33,13 @@ from slewopt.references.profile import (
 )
 
 __all__ = ["ANGLE_TOLERANCE", "RATE_TOLERANCE", "TIME_COLUMNS", "TORQUE_COLUMNS",
-           "PiecewiseLinearProfile", "read_torque_table", "rest_errors"]
+           "PiecewiseLinearProfile", "at_rest", "read_torque_table", "rest_errors"]
 
-RATE_TOLERANCE = 1e-7
+RATE_TOLERANCE = 1e-5
 """Largest net angular impulse ``|int u dt|`` of a table, relative to its peak angular momentum
-``max |int_0^t u|`` (the exact continuous loop checks a profile's states to 1e-7)."""
+``max |int_0^t u|``, for it to count as ending at rest."""
 
-ANGLE_TOLERANCE = 1e-6
+ANGLE_TOLERANCE = 1e-5
 """Largest miss of the target, ``|theta(tf) - theta_f|``, relative to the slew."""
 
 TIME_COLUMNS = ("t", "time")
@@ -299,3 +302,30 @@ def rest_errors(profile: PiecewiseLinearProfile, angle: float) -> tuple[float, f
     peak = profile.peak_momentum
     rate_err = abs(profile.net_impulse) / peak if peak > 0 else math.inf
     return rate_err, (profile.angle - angle) / abs(angle)
+
+
+def at_rest(profile: PiecewiseLinearProfile, angle: float
+            ) -> tuple[PiecewiseLinearProfile, float]:
+    """The table plus the smallest smooth correction that brings its rigid body exactly to
+    rest at ``start + angle``: ``c1 q + c2 q (2 s - 1)`` at the knots, ``q = s (1 - s)``,
+    ``s = (t - t0) / (tf - t0)`` (zero at both ends, so no jump is added; still piecewise
+    linear on the same knots), ``c1, c2`` solved exactly from the two conditions.
+
+    Returns
+    -------
+    profile : PiecewiseLinearProfile
+        The corrected table (same name, inertia, start).
+    peak : float
+        ``max |correction|`` at the knots [N m].
+    """
+    t, u, j = profile.times, profile.torques, profile.inertia
+    sn = (t - t[0]) / (t[-1] - t[0])
+    q = sn * (1.0 - sn)
+    basis = [q, q * (2.0 * sn - 1.0)]
+    parts = [PiecewiseLinearProfile(t, b, j) for b in basis]
+    lhs = np.array([[p.net_impulse for p in parts], [j * p.angle for p in parts]])
+    rhs = np.array([-profile.net_impulse, j * (angle - profile.angle)])
+    c = np.linalg.solve(lhs, rhs)
+    du = c[0] * basis[0] + c[1] * basis[1]
+    fixed = PiecewiseLinearProfile(t, u + du, j, profile.start, name=profile.name)
+    return fixed, float(np.max(np.abs(du)))
