@@ -19,7 +19,7 @@ def _blocks() -> list[str]:
 def test_the_section_has_one_example_per_job():
     code = "\n".join(_blocks())
     for job in ("load_problem", "simulate", "min_time", "compare", "tune", "validate",
-                "load_result", "surfaces"):
+                "load_result", "surfaces", "reference"):
         assert f"slewopt.{job}(" in code, job
 
 
