@@ -207,3 +207,13 @@ def test_the_reference_result_follows_the_protocol(problem, tmp_path):
     assert ref.plot(tmp_path / "r.png") is not None
     g = Gains(10.0, 2.0, 0.0)
     assert ref.mu(g)[2] > 0
+
+
+def test_references_the_problem_cannot_have_are_refused():
+    two = Path(TAMU).with_name("two_mass.toml")
+    with pytest.raises(ValueError, match=r"robust-models:uncertainty'.*stiffness is 0"):
+        slewopt.reference(two, "robust-models:uncertainty", modes=1)
+    with pytest.raises(ValueError, match=r"'mintime:modes=99': modes = 99: must be an integer"):
+        slewopt.reference(TAMU, "mintime:modes=99", modes=2, elements=8)
+    ref = slewopt.reference(two, "zv", modes=1)  # a translation problem: force, position
+    assert ref.name == "bang-bang+ZV" and ref.units["peak_torque"] == "N"

@@ -484,7 +484,13 @@ def build_reference(problem: Problem, spec: str | ReferenceSpec, modal: ModalMod
             prof = PiecewiseLinearProfile(edges, res.torque(edges), j_small, m.start, name=name)
             terminal = float(res.terminal_error)
         else:
-            factors = robust_factors(spec.source, problem) if spec.name == "robust-models" else ()
+            factors = ()
+            if spec.name == "robust-models":
+                if not problem.uncertainty.stiffness > 0:
+                    raise ValueError(f"reference {spec.text!r}: the problem's [uncertainty] "
+                                     "stiffness is 0, so there are no stiffness corners to "
+                                     "bring to rest; give [uncertainty] stiffness")
+                factors = robust_factors(spec.source, problem)
             if factors:
                 params = {"factors": ",".join(f"{f:.6g}" for f in factors), **params}
             say(f"robust minimum-time slew of rigid + {modes} modes")
