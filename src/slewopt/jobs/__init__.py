@@ -20,6 +20,8 @@ _HOME = {
     "compare": "slewopt.jobs.comparison",
     "RateLimitedMinTime": "slewopt.jobs.mintime_variants",
     "RobustMinTime": "slewopt.jobs.mintime_variants",
+    "SlewReference": "slewopt.jobs.reference",
+    "reference": "slewopt.jobs.reference",
     "Simulation": "slewopt.jobs.simulation",
     "simulate": "slewopt.jobs.simulation",
     "SurfaceGrid": "slewopt.jobs.surface_maps",
