@@ -25,7 +25,7 @@ from slewopt.ocp.extremal import (
 )
 from slewopt.ocp.modalflow import modal_structure
 
-__all__ = ["Certificate", "certify"]
+__all__ = ["NORMALITY_TOL", "Certificate", "certify", "controllability"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -121,19 +121,108 @@ def _modal_arc(omega, zeta, beta, q, p, u, s):
     return np.where(rigid, q_r, q_f), np.where(rigid, p_r, p_f)
 
 
-def _sufficiency_reasons(A, b, xf) -> list[str]:
+NORMALITY_TOL = float(np.sqrt(np.finfo(float).eps))
+"""Relative level (``sqrt(eps)``, 1.5e-8) below which a modal participation or the separation
+of two eigenvalues counts as zero in :func:`controllability` (see there for why)."""
+
+
+def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
+    """Why the single-input ``(A, B)`` is not controllable (not *normal*), or ``None``.
+
+    For a modal ``A`` (:func:`~slewopt.ocp.modalflow.modal_structure`, ``b = (0, beta)``, as
+    every slewopt modal model is) the test is on the modal form, where Hautus' test reduces
+    to: at most one rigid mode (two share the eigenvalue 0, which one input cannot steer
+    apart), pairwise distinct eigenvalues ``-zeta omega +- i omega sqrt(1 - zeta^2)`` and every
+    participation ``beta_k`` nonzero. Both are judged relative, so the verdict does not depend
+    on the units of state or time: a participation counts as zero when
+    ``|beta_k| <= NORMALITY_TOL max|beta|`` (in mass-normalized coordinates ``beta_k^2 / 2``
+    is the energy a unit impulse puts in mode ``k``; below this level it is ``eps`` times the
+    largest, the rounding level of double precision), and two eigenvalues as equal when
+    ``|l_j - l_k| <= NORMALITY_TOL max(|l_j|, |l_k|)`` (at a relative gap ``g`` a modal
+    decomposition is determined to ``eps / g``; at ``sqrt(eps)`` the pair's participations, so
+    whether the input reaches both, keep half their digits and below it none can be
+    trusted). The previous test, the smallest singular value of ``[A - mu I, B]`` over
+    ``|A, B|``, read the 20-mode beam (``|A| ~ omega_20^2 ~ 1.4e8``, smallest
+    ``|beta_k| / max|beta|`` 0.1) as uncontrollable at 1.4e-13: it measured scale, not rank.
+
+    For any other ``A`` the Popov-Belevitch-Hautus test runs on a scaled realisation: ``A``
+    balanced by a diagonal similarity (:func:`scipy.linalg.matrix_balance`) and divided by its
+    spectral radius (a change of the time unit), ``B`` to unit norm; uncontrollable when
+    ``min_mu sigma_min([A - mu I, B]) <= NORMALITY_TOL`` over the eigenvalues ``mu``.
+    """
+    A, b = as_system(A, B)
+    found = modal_structure(A)
+    k = A.shape[0] // 2
+    if found is not None and not np.any(b[:k]):
+        omega, zeta = found
+        beta = b[k:]
+        rigid = np.flatnonzero(omega == 0)
+        if rigid.size > 1:
+            return (f"(A, B) is not controllable: {rigid.size} rigid modes share the eigenvalue "
+                    f"0 and one input cannot steer them apart")
+        bmax = float(np.max(np.abs(beta), initial=0.0))
+        rel = np.abs(beta) / bmax if bmax > 0 else np.zeros_like(beta)
+        weak = np.flatnonzero(rel <= NORMALITY_TOL)
+        if weak.size:
+            j = int(weak[0])
+            return (f"(A, B) is not controllable: the input does not reach mode {j + 1} "
+                    f"(omega = {omega[j]:.6g} rad/s): its participation |beta| / max|beta| = "
+                    f"{rel[j]:.1e} <= {NORMALITY_TOL:.1e}"
+                    + (f" ({weak.size} such modes)" if weak.size > 1 else ""))
+        lam = -zeta * omega + 1j * omega * np.sqrt(1 - zeta**2)  # upper half plane (0: rigid)
+        gap = np.abs(lam[:, None] - lam[None, :])
+        size = np.maximum(np.abs(lam)[:, None], np.abs(lam)[None, :])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel_gap = np.where(size > 0, gap / size, np.inf)
+        np.fill_diagonal(rel_gap, np.inf)
+        if np.any(rel_gap <= NORMALITY_TOL):
+            i, j = np.unravel_index(int(np.argmin(rel_gap)), rel_gap.shape)
+            i, j = sorted((int(i), int(j)))
+            return (f"(A, B) is not controllable: modes {i + 1} and {j + 1} have the same "
+                    f"eigenvalue (omega = {omega[i]:.9g} and {omega[j]:.9g} rad/s, relative gap "
+                    f"{rel_gap[i, j]:.1e} <= {NORMALITY_TOL:.1e}): one input cannot steer "
+                    f"them apart")
+        return None
+    aug = np.zeros((A.shape[0] + 1,) * 2)
+    aug[:-1, :-1], aug[:-1, -1] = A, b
+    _, (_, scale) = scipy.linalg.matrix_balance(aug, permute=False, separate=True)
+    d = scale[:-1]
+    As = A * (1 / d)[:, None] * d[None, :]
+    bs = b / d
+    rho = float(np.max(np.abs(np.linalg.eigvals(As)), initial=0.0))
+    if rho > 0:
+        As = As / rho
+    nb = float(np.linalg.norm(bs))
+    if nb == 0:
+        return "(A, B) is not controllable: B = 0"
+    bs = bs / nb
     n = A.shape[0]
+    pbh = min(np.linalg.svd(np.column_stack([As - mu * np.eye(n), bs]), compute_uv=False)[-1]
+              for mu in np.linalg.eigvals(As))
+    if pbh <= NORMALITY_TOL:
+        return (f"(A, B) is not controllable (PBH test on the balanced realisation, time in "
+                f"units of 1 / spectral radius: smallest singular value of [A - mu I, B] = "
+                f"{pbh:.1e} <= {NORMALITY_TOL:.1e})")
+    return None
+
+
+def _sufficiency_reasons(A, b, xf) -> list[str]:
     reasons = []
-    scale_ab = max(np.linalg.norm(A, 2), np.linalg.norm(b), np.finfo(float).tiny)
-    pbh = min(
-        np.linalg.svd(np.column_stack([A - mu * np.eye(n), b]), compute_uv=False)[-1]
-        for mu in np.linalg.eigvals(A)
-    ) / scale_ab
-    if pbh <= 1e-12:
-        reasons.append(f"(A, B) is not controllable (PBH test: smallest singular value of "
-                       f"[A - mu I, B] / |A, B| = {pbh:.1e}): the costate is not unique and the "
-                       f"conditions are not sufficient")
-    eq = float(np.linalg.norm(A @ xf)) / (scale_ab * max(float(np.linalg.norm(xf)), 1e-300))
+    why = controllability(A, b)
+    if why is not None:
+        reasons.append(f"{why}: the costate is not unique and the conditions are not "
+                       f"sufficient")
+    # A x_f = 0 judged on the realisation scaled like the modes (q_k -> omega_k q_k), so that
+    # a 1e4 rad/s mode's stiffness does not dwarf the rigid rows
+    found = modal_structure(A)
+    if found is not None:
+        w = np.where(found[0] > 0, found[0], 1.0)
+        S = np.concatenate([w, np.ones(w.size)])
+    else:
+        S = np.ones(A.shape[0])
+    As, xs = A * S[:, None] / S[None, :], S * xf
+    scale_ab = max(np.linalg.norm(As, 2), np.linalg.norm(b), np.finfo(float).tiny)
+    eq = float(np.linalg.norm(As @ xs)) / (scale_ab * max(float(np.linalg.norm(xs)), 1e-300))
     if eq > 1e-12:
         reasons.append(f"the target is not an equilibrium (|A x_f| / |A| |x_f| = {eq:.1e}): "
                        f"the sufficiency theorem does not apply")
@@ -225,7 +314,8 @@ def certify(
     ``(A, B)`` controllable (single input, so the system is *normal*) and a target that is an
     equilibrium (``A x_f = 0``), an extremal control that reaches the target is the unique
     time-optimal control (Pontryagin et al. 1962, Ch. III; Lee & Markus 1967, Ch. 2). Both
-    assumptions are checked (controllability by the Popov-Belevitch-Hautus test).
+    assumptions are checked (controllability by :func:`controllability`, on the modal form for
+    a modal plant: independent of the units of state and time).
 
     A second argument applies when ``lower_bound`` (a proven lower bound of the minimum time,
     e.g. the rigid-body time: the rigid mode alone needs it) is given: a control that reaches

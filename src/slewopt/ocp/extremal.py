@@ -174,16 +174,18 @@ def _cubic_root(c, lo, hi):
     return x
 
 
-def _hermite_roots(t, s, ds):
+def _hermite_roots(t, s, ds, scale=0.0):
     """Roots in ``[t_0, t_m)`` of the cubic Hermite interpolant of ``(s, ds)`` on the grid.
 
     Each interval's cubic is split at its interior extrema into monotone pieces, so a pair of
     zeros closer than the spacing (sigma dipping through zero between two samples) is found.
     Only intervals whose cubic can come near zero are examined: on ``[0, 1]`` it stays within
-    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``.
+    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``. Extrema within
+    ``1e-3 max(max|s|, scale)`` of zero are returned for a check on the exact sigma (``scale``:
+    a bound of the oscillating part of sigma when the grid covers only a window of it).
     """
     h = t[1] - t[0]
-    tol = 1e-3 * float(np.max(np.abs(s)))
+    tol = 1e-3 * max(float(np.max(np.abs(s))), scale)
     s0, s1, d0, d1 = s[:-1], s[1:], h * ds[:-1], h * ds[1:]
     reach = 5 * np.abs(s1 - s0) + 4 * np.abs(d0) + 2 * np.abs(d1) + tol
     sub = np.flatnonzero(np.abs(s0) <= reach)
@@ -270,9 +272,10 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
                             ModalFlow.of(A, b))
 
 
-def _polish_modal(flow, A, lam, tf, h, raw, near):
+def _polish_modal(flow, A, lam, tf, h, raw, near, t0=0.0):
     """Newton on the exact sigma of a modal plant (closed form, no Taylor series): the
-    extrema near zero first (two more root guesses where one crosses), then every root."""
+    extrema near zero first (two more root guesses where one crosses), then every root
+    (``t0 + h k``: the grid the guesses come from)."""
     l1 = A.T @ lam
     l2 = A.T @ l1
 
@@ -281,7 +284,7 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
         return V @ lam, -(V @ l1), V @ l2
 
     if near.size:
-        s_grid = sig(tf - h * np.rint((tf - near) / h))[0]  # at the nearest grid point
+        s_grid = sig(t0 + h * np.rint((near - t0) / h))[0]  # at the nearest grid point
         x = near
         for _ in range(8):  # Newton on sigma' = 0
             _, d1, d2 = sig(x)
@@ -308,15 +311,54 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
     return z, sig(z)[1]
 
 
+def _modal_grid(flow, A, lam, tau0, h, m):
+    """``sigma`` and ``sigma'`` of a modal plant at ``tau = tau0 + h j``, ``j = 0..m``
+    (``tau = tf - t``), as ``W[a] . G[i]`` with ``j = a q + i`` (see :func:`_sigma_grid`);
+    returned in ascending ``t``."""
+    q = max(1, math.isqrt(m + 1))
+    na = -(-(m + 1) // q)
+    G = flow.impulse(h * np.arange(q))
+    W = flow.adjoint(lam, tau0 + (q * h) * np.arange(na))
+    sig = (W @ G.T).reshape(-1)[: m + 1]
+    dsig = -(W @ (G @ A.T).T).reshape(-1)[: m + 1]
+    return sig[::-1].copy(), dsig[::-1].copy()
+
+
+def _switching_zeros_modal(A, lam, tf, m, flow):
+    """:func:`switching_zeros` of a modal plant: only on the window where sigma can vanish.
+
+    Outside :meth:`~slewopt.ocp.modalflow.ModalFlow.zero_window` the rigid line of sigma
+    exceeds the sum of the flexible modes' amplitudes, so sigma has no zero there (a proof,
+    not a sample); the window is sampled with the spacing ``tf / m`` of the full grid.
+    """
+    h = tf / m
+    s0 = float(flow.impulse([tf])[0] @ lam)  # sigma(0)
+    win = flow.zero_window(lam, tf)
+    if win is None:
+        return (-int(np.sign(s0)) or 1), np.empty(0), np.empty(0)
+    lo, hi = max(win[0] - 2 * h, 0.0), min(win[1] + 2 * h, tf)
+    if lo == 0.0 and hi == tf:
+        mw, scale = m, 0.0
+    else:
+        mw, scale = max(8, math.ceil((hi - lo) / h)), float(np.sum(flow.sigma_envelope(lam)[2]))
+    hw = (hi - lo) / mw
+    s, ds = _modal_grid(flow, A, lam, tf - hi, hw, mw)
+    t = lo + hw * np.arange(mw + 1)
+    raw, near = _hermite_roots(t, s, ds, scale)
+    raw = raw[(raw > 0) & (raw < tf)]
+    near = near[(near > 0) & (near < tf)]
+    z, slopes = _polish_modal(flow, A, lam, tf, hw, raw, near, lo)
+    return _first_sign(np.r_[0.0, t], np.r_[s0, s], tf, z, slopes)
+
+
 def _switching_zeros(A, b, lam, tf, m, flow):
     """:func:`switching_zeros` with the plant checked and its modal flow (or ``None``) given."""
+    if flow is not None:
+        return _switching_zeros_modal(A, lam, tf, m, flow)
     t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, tf, m, flow)
     raw, near = _hermite_roots(t, s, ds)
     raw = raw[(raw > 0) & (raw < tf)]
     near = near[(near > 0) & (near < tf)]
-    if flow is not None:
-        z, slopes = _polish_modal(flow, A, lam, tf, h, raw, near)
-        return _first_sign(t, s, tf, z, slopes)
     krylov_terms = 26
     if near.size:  # exact extremum of sigma there: two more root guesses where it crosses
         c, e, tj = _taylor(A, W, G, q, h, tf, m, near, krylov_terms)
@@ -396,16 +438,23 @@ def costate_from_switches(A: ArrayLike, B: ArrayLike, xf: ArrayLike,
     return lam, int(np.linalg.matrix_rank(M)), float(np.linalg.norm(M @ lam - rhs))
 
 
-def _row_scale(A, b, tf, u_max, m) -> NDArray[np.float64]:
+def _row_scale(A, b, tf, u_max, m, flow=None) -> NDArray[np.float64]:
     """``1 / (2 u_max tf max_t |expm(A (tf - t)) b|)`` per state: a terminal residual of a state
-    then reads as the relative switch-time error that would cause it."""
+    then reads as the relative switch-time error that would cause it (the maximum over every
+    eighth point of the grid of ``m`` intervals; in closed form for a modal plant)."""
     h = tf / m
-    Eh = scipy.linalg.expm(A * (h * 8))
-    v = b.copy()
-    vmax = np.abs(v)
-    for _ in range(m // 8 + 1):
-        v = Eh @ v
-        vmax = np.maximum(vmax, np.abs(v))
+    if flow is not None:
+        vmax = np.abs(b)
+        taus = (8 * h) * np.arange(1, m // 8 + 2)
+        for chunk in np.array_split(taus, max(1, taus.size // 8192)):
+            vmax = np.maximum(vmax, np.max(np.abs(flow.impulse(chunk)), axis=0))
+    else:
+        Eh = scipy.linalg.expm(A * (h * 8))
+        v = b.copy()
+        vmax = np.abs(v)
+        for _ in range(m // 8 + 1):
+            v = Eh @ v
+            vmax = np.maximum(vmax, np.abs(v))
     big = np.max(vmax)
     vmax = np.where(vmax > 1e-14 * big, vmax, big)
     return 1.0 / (2 * u_max * tf * vmax)
@@ -642,8 +691,8 @@ def extremal_min_time(
     say = progress or (lambda _msg: None)
     tf = float(tf_guess)
     m = grid_points(A, tf, per_period)
-    R = _row_scale(A, b, tf, u_max, m)
     flow = ModalFlow.of(A, b)  # a modal plant's arcs in closed form (else one expm per arc)
+    R = _row_scale(A, b, tf, u_max, m, flow)
     lam = np.asarray(lam_guess, float)
     history = []
     inner = evaluations = 0

@@ -170,6 +170,49 @@ class ModalFlow:
         q, p = x0[:k], x0[k:]
         return np.concatenate([f11 * q + f12 * p, f21 * q + f22 * p])
 
+    def sigma_envelope(self, lam: ArrayLike) -> tuple[float, float, Array]:
+        """Bounds of the switching function ``sigma(tau) = lam^T expm(A tau) b``.
+
+        ``sigma(tau) = c1 tau + c0 + sum_k s_k(tau)``: the rigid modes give the straight line
+        (``c1 = sum beta_r lam_q,r``, ``c0 = sum beta_r lam_p,r``) and each flexible mode
+        ``s_k = beta_k e^(-zeta omega tau) ((lam_q - zeta omega lam_p) sin(w_d tau) / w_d +
+        lam_p cos(w_d tau))``, so ``|s_k^(j)(tau)| <= amp_k omega_k^j`` for ``tau >= 0`` and
+        every derivative order ``j`` (the pair of eigenvalues ``-zeta omega +- i w_d`` has
+        modulus ``omega``), with ``amp_k = |beta_k| sqrt(((lam_q - zeta omega lam_p) / w_d)^2 +
+        lam_p^2)``.
+
+        Returns
+        -------
+        c1, c0 : float
+            The rigid line's slope and value at ``tau = 0``.
+        amp : ndarray, shape (k,)
+            ``amp_k`` (0 for rigid modes).
+        """
+        lam = np.asarray(lam, float)
+        k = self.n_modes
+        lq, lp = lam[:k], lam[k:]
+        rigid = self.omega == 0
+        c1 = float(np.sum((self.beta * lq)[rigid]))
+        c0 = float(np.sum((self.beta * lp)[rigid]))
+        amp = np.abs(self.beta) * np.hypot((lq - self._decay * lp) / self._wd, lp)
+        return c1, c0, np.where(rigid, 0.0, amp)
+
+    def zero_window(self, lam: ArrayLike, tf: float) -> tuple[float, float] | None:
+        """``[t_lo, t_hi]`` in ``[0, tf]`` outside which ``sigma(t) = lam^T expm(A (tf - t)) b``
+        provably has no zero, or ``None`` when it has no zero at all: ``|c1 tau + c0| > sum_k amp_k`` (:meth:`sigma_envelope`) leaves no room for one.
+        The whole interval when there is no rigid mode."""
+        c1, c0, amp = self.sigma_envelope(lam)
+        bound = float(np.sum(amp))
+        if not np.any(self.omega == 0) or not np.isfinite(bound):
+            return 0.0, tf
+        if c1 == 0:
+            return None if abs(c0) > bound else (0.0, tf)
+        ta, tb = sorted(((-c0 - bound) / c1, (-c0 + bound) / c1))  # in tau = tf - t
+        lo, hi = max(tf - tb, 0.0), min(tf - ta, tf)
+        if lo > hi:
+            return None
+        return lo, hi
+
     def bang_bang(self, x0: ArrayLike, bang: BangBang) -> tuple[Array, Array, Array, Array]:
         """Everything the costate search needs from the bang-bang control ``bang``.
 
