@@ -39,7 +39,14 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import ThreadpoolController
 
-from slewopt.ocp.bangbang import BangBang, arc_maps, as_system, final_state, terminal_error
+from slewopt.ocp.bangbang import (
+    BangBang,
+    arc_maps,
+    as_system,
+    final_state,
+    state_weights,
+    terminal_error,
+)
 from slewopt.ocp.modalflow import ModalFlow
 
 __all__ = [
@@ -49,6 +56,7 @@ __all__ = [
     "extremal_min_time",
     "grid_points",
     "one_blas_thread",
+    "polish_switch_times",
     "single_threaded",
     "switching_function",
     "switching_zeros",
@@ -155,10 +163,10 @@ def _cubic_eval(c, x):
 
 def _cubic_root(c, lo, hi):
     """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` where it is
-    monotone (vectorized: 20 halvings, then Newton kept inside the bracket: 1e-13 of the
-    spacing, before the polish on the exact sigma)."""
+    monotone (vectorized: 12 halvings, to 2.4e-4 of the spacing, then Newton kept inside the
+    bracket: 1e-13 of the spacing, before the polish on the exact sigma)."""
     flo = _cubic_eval(c, lo)
-    for _ in range(20):
+    for _ in range(12):
         mid = 0.5 * (lo + hi)
         fm = _cubic_eval(c, mid)
         left = flo * fm <= 0
@@ -285,13 +293,15 @@ def _polish_modal(flow, A, lam, tf, h, raw, near, t0=0.0):
 
     if near.size:
         s_grid = sig(t0 + h * np.rint((near - t0) / h))[0]  # at the nearest grid point
-        x = near
-        for _ in range(8):  # Newton on sigma' = 0
-            _, d1, d2 = sig(x)
+        x = near.copy()
+        act = np.arange(x.size)
+        for _ in range(8):  # Newton on sigma' = 0 (converged points leave the active set)
+            _, d1, d2 = sig(x[act])
             with np.errstate(divide="ignore", invalid="ignore"):
                 de = np.clip(np.where(d2 != 0, d1 / d2, 0.0), -h, h)
-            x = x - de
-            if not np.any(np.abs(de) > 2e-14 * tf):
+            x[act] -= de
+            act = act[np.abs(de) > 2e-14 * tf]
+            if not act.size:
                 break
         f, _, d2 = sig(x)
         cross = (f * s_grid < 0) & (f * d2 < 0)  # the extremum is across zero from the grid
@@ -299,15 +309,17 @@ def _polish_modal(flow, A, lam, tf, h, raw, near, t0=0.0):
             half = np.sqrt(np.where(cross, -2 * f / d2, 0.0))
         raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
         raw = raw[(raw > 0) & (raw < tf)]
-    z = raw
+    z = raw.copy()
     done = 2e-14 * tf  # a switch-time error far below the costate search's floor
-    for _ in range(8):
-        f, d1, _ = sig(z)
+    act = np.arange(z.size)
+    for _ in range(8):  # a root whose step fell below the floor leaves the active set
+        f, d1, _ = sig(z[act])
         with np.errstate(divide="ignore", invalid="ignore"):
             de = np.clip(np.where(d1 != 0, f / d1, 0.0), -h, h)
-        z = z - de
-        if not np.any(np.abs(de) > done):
-            break  # quadratic convergence: the last step is far below the floor
+        z[act] -= de
+        act = act[np.abs(de) > done]  # quadratic convergence: its next step is far smaller
+        if not act.size:
+            break
     return z, sig(z)[1]
 
 
@@ -740,3 +752,61 @@ def extremal_min_time(
             f"evaluations{' (the limit)' if evaluations >= max_evaluations else ''} "
             f"({bang.n_switches} switches at tf = {bang.tf:.12g} s)")
     return bang, lam, info
+
+
+def polish_switch_times(A: ArrayLike, B: ArrayLike, x0: ArrayLike, xf: ArrayLike,
+                        bang: BangBang, *, max_iter: int = 4,
+                        tol: float = 1e-13) -> tuple[BangBang, float, float, int]:
+    """Gauss-Newton on ``(t_1, ..., t_N, tf)`` for ``x(tf) = x_f`` from an extremal's switches,
+    in closed form for a modal plant (:class:`~slewopt.ocp.modalflow.ModalFlow`).
+
+    The costate search stops at its round-off floor, a scaled residual near 1e-10 that near-
+    degenerate switch pairs amplify to a terminal error of ~1e-8 of the slew at 30 modes; with
+    the switch structure known the terminal map is smooth and these steps (minimum norm:
+    ``N + 1`` unknowns for ``n`` equations, ``dx/dt_i = -(u_i - u_(i-1)) expm(A (tf - t_i)) b``,
+    ``dx/dtf = A x(tf) + b u(tf)``, rows weighted by :func:`~slewopt.ocp.bangbang.state_weights`)
+    bring it to round-off, moving the switches by about 1e-10 s. A step that would reorder the
+    switches or does not reduce the error is not taken.
+
+    Returns
+    -------
+    bang : BangBang
+        The polished control (``bang`` itself when the plant is not modal).
+    before, after : float
+        :func:`~slewopt.ocp.bangbang.terminal_error` before and after.
+    steps : int
+        Gauss-Newton steps taken.
+    """
+    A, b = as_system(A, B)
+    x0 = np.asarray(x0, float)
+    xf = np.asarray(xf, float)
+    flow = ModalFlow.of(A, b)
+    if flow is None:
+        return bang, math.nan, math.nan, 0
+    w = state_weights(x0, xf, bang.tf)
+
+    def residual(bb: BangBang):
+        x_tf, _, _, V = flow.bang_bang(x0, bb)
+        return x_tf, V, w * (x_tf - xf)
+
+    x_tf, V, r = residual(bang)
+    before = err = float(np.linalg.norm(r))
+    steps = 0
+    for _ in range(max_iter):
+        if err <= tol or bang.n_switches == 0:
+            break
+        u = bang.arc_values
+        J = np.column_stack([-(np.diff(u)[:, None] * V).T, A @ x_tf + b * u[-1]])
+        step = np.linalg.lstsq(w[:, None] * J, -r, rcond=1e-12)[0]
+        times = np.asarray(bang.switch_times) + step[:-1]
+        tf = bang.tf + step[-1]
+        if not (times[0] > 0 and times[-1] < tf and np.all(np.diff(times) > 0)):
+            break
+        cand = bang.with_times(times, tf)
+        x_c, V_c, r_c = residual(cand)
+        e_c = float(np.linalg.norm(r_c))
+        if not e_c < err:
+            break
+        bang, x_tf, V, r, err = cand, x_c, V_c, r_c, e_c
+        steps += 1
+    return bang, before, err, steps

@@ -41,6 +41,7 @@ from slewopt.ocp.extremal import (
     costate_from_switches,
     extremal_min_time,
     one_blas_thread,
+    polish_switch_times,
     single_threaded,
 )
 from slewopt.ocp.gridlp import lp_min_time
@@ -105,6 +106,12 @@ def _modal_indices(n_modes: int, k: int) -> np.ndarray:
     return np.concatenate([np.arange(k), n_modes + np.arange(k)])
 
 
+TRIAL_EVALUATIONS = 800
+"""Evaluations of the extremal control a continuation step of more than one mode may spend
+before the step is halved (a step of one mode gets the full budget of
+:func:`~slewopt.ocp.extremal.extremal_min_time`)."""
+
+
 @single_threaded
 def modal_continuation(
     modal: ModalModel,
@@ -113,17 +120,24 @@ def modal_continuation(
     u_max: float,
     *,
     progress: Callable[[str], None] | None = None,
+    adaptive: bool = False,
 ):
     """Minimum-time extremals of the truncations with 0, 1, ..., all flexible modes of ``modal``.
 
     The rigid body's costate is the closed form (one switch at ``tf / 2``); each truncation
-    starts from the previous one's costate padded with zeros for its new mode and the previous
-    ``tf`` (:func:`~slewopt.ocp.extremal.extremal_min_time`).
+    starts from the previous one's costate padded with zeros for its new modes and the previous
+    ``tf`` (:func:`~slewopt.ocp.extremal.extremal_min_time`). With ``adaptive`` the number of
+    modes added per step doubles after each converged step (1, 2, 4, ...) and halves when a
+    step does not converge within :data:`TRIAL_EVALUATIONS` evaluations (a step of one mode
+    gets the full budget): high modes move ``tf`` by 1e-11 s and barely change the costate,
+    so adding them in groups costs fewer Newton steps in all. Each step's progress line shows
+    its time.
 
     Returns
     -------
     list of (BangBang, ndarray, ExtremalInfo or None)
-        One entry per truncation, rigid body first (its info is ``None``).
+        One entry per truncation solved, rigid body first (its info is ``None``): every
+        truncation unless ``adaptive``.
 
     Raises
     ------
@@ -141,20 +155,35 @@ def modal_continuation(
     lam, _, _ = costate_from_switches(A_all[np.ix_(idx, idx)], b_all[idx], xf_all[idx], bang)
     out = [(bang, lam, None)]
     steps = bar(progress, k_all - 1, "modes continuation", unit="mode")
-    for k in range(2, k_all + 1):
+    k_done, step = 1, 1
+    while k_done < k_all:
+        k = min(k_done + step, k_all)
         idx = _modal_indices(k_all, k)
         A, b, x0, xf = A_all[np.ix_(idx, idx)], b_all[idx], x0_all[idx], xf_all[idx]
         guess = np.zeros(2 * k)
-        guess[: k - 1], guess[k: 2 * k - 1] = lam[: k - 1], lam[k - 1:]
+        guess[: k_done], guess[k: k + k_done] = lam[: k_done], lam[k_done:]
+        t0 = time.perf_counter()
+        budget = {} if k == k_done + 1 else {"max_evaluations": TRIAL_EVALUATIONS}
         try:
-            bang, lam, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf)
+            bang_k, lam_k, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf,
+                                                    **budget)
         except CostateShootingError as exc:
+            if budget:
+                step = max(1, (k - k_done) // 2)
+                say(f"costate continuation: {k_done - 1} to {k - 1} flexible modes did not "
+                    f"converge in {time.perf_counter() - t0:.2f} s; adding {step} at a time")
+                continue
             steps.close()
             raise CostateShootingError(f"{k - 1} flexible modes: {exc}") from None
-        steps.update()
+        bang, lam = bang_k, lam_k
+        steps.update(k - k_done)
         say(f"costate continuation: {k - 1} flexible modes, tf = {bang.tf:.12f} s, "
-            f"{bang.n_switches} switches ({info.inner_iterations} Newton steps)")
+            f"{bang.n_switches} switches ({info.inner_iterations} Newton steps, "
+            f"{time.perf_counter() - t0:.2f} s)")
         out.append((bang, lam, info))
+        k_done = k
+        if adaptive:
+            step *= 2
     steps.close()
     return out
 
@@ -243,7 +272,7 @@ def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
                   collocation=None, options=options)
     say(f"costate continuation: rigid body to {modal.n_modes - 1} flexible modes")
     try:
-        steps = modal_continuation(modal, start, angle, u_max, progress=say)
+        steps = modal_continuation(modal, start, angle, u_max, progress=say, adaptive=True)
     except (CostateShootingError, ValueError, np.linalg.LinAlgError) as exc:
         tried.append(f"costate continuation: {exc}")
         if not final:
@@ -253,8 +282,18 @@ def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
     if bang.tf > tf_max:
         tried.append(f"costate continuation: tf = {bang.tf:.9g} s > tf_max = {tf_max:.9g} s")
         return None
+    t0 = time.perf_counter()
+    polished, before, after, n_gn = polish_switch_times(A, B, x0, xf, bang)
+    if n_gn:
+        say(f"polishing the switch times: terminal error {before:.1e} -> {after:.1e} "
+            f"({n_gn} Gauss-Newton steps, tf moved {polished.tf - bang.tf:+.1e} s, "
+            f"{time.perf_counter() - t0:.2f} s)")
+        bang = polished
     say(f"certifying: tf = {bang.tf:.12f} s, {bang.n_switches} switches")
+    t0 = time.perf_counter()
     cert = certify(A, B, x0, xf, bang, costate=lam, lower_bound=tf_rigid)
+    say(f"certificate: {'certified' if cert.certified else 'NOT certified'} "
+        f"({time.perf_counter() - t0:.2f} s)")
     if not cert.certified:
         tried.append(f"costate continuation: not certified ({'; '.join(cert.reasons)})")
         if not final:
