@@ -25,7 +25,7 @@ from slewopt.ocp.extremal import (
 )
 from slewopt.ocp.modalflow import modal_structure
 
-__all__ = ["NORMALITY_TOL", "Certificate", "certify", "controllability"]
+__all__ = ["NORMALITY_TOL", "SLOPE_TOL", "Certificate", "certify", "controllability"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -186,7 +186,8 @@ def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
     aug = np.zeros((A.shape[0] + 1,) * 2)
     aug[:-1, :-1], aug[:-1, -1] = A, b
     _, (_, scale) = scipy.linalg.matrix_balance(aug, permute=False, separate=True)
-    d = scale[:-1]
+    d = scale[:-1] / scale[-1]
+    d = np.where(np.isfinite(d) & (d > 0), d, 1.0)
     As = A * (1 / d)[:, None] * d[None, :]
     bs = b / d
     rho = float(np.max(np.abs(np.linalg.eigvals(As)), initial=0.0))
@@ -204,6 +205,13 @@ def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
                 f"units of 1 / spectral radius: smallest singular value of [A - mu I, B] = "
                 f"{pbh:.1e} <= {NORMALITY_TOL:.1e})")
     return None
+
+
+SLOPE_TOL = 1e-6
+"""Least ``|sigma'(z)| tf / max|sigma|`` at a zero ``z`` of the switching function that
+:func:`certify` accepts: sigma is evaluated to about ``eps max|sigma|``, so the zero is placed to
+``eps max|sigma| / |sigma'| <= 2.2e-10 tf``, a fifth of the tolerance ``1e-9 tf`` of matching
+zeros to switches."""
 
 
 def _sufficiency_reasons(A, b, xf) -> list[str]:
@@ -295,11 +303,22 @@ def certify(
 
     * the zeros of ``sigma`` in ``(0, tf)`` (every one, found on a grid resolving the fastest
       mode by cubic Hermite interpolation of ``sigma`` and ``sigma'``, then polished on the
-      exact ``sigma``: pairs closer than the grid spacing included) are exactly the switches:
-      a missing switch pair is an extra pair of zeros, an extra pair is a pair of switches
-      where ``sigma`` does not vanish or changes sign the wrong way;
+      exact ``sigma``: pairs closer than the grid spacing included) are exactly the switches,
+      each matched within ``1e-9 tf``: a missing switch pair is an extra pair of zeros, an
+      extra pair is a pair of switches where ``sigma`` does not vanish or changes sign the
+      wrong way. The grid has 32 points per period of the fastest mode (``n_grid`` at least),
+      where the cubic's error is at most ``(2 pi / 32)^4 / 384 = 3.9e-6`` of that mode's
+      share of ``sigma``; extrema of the cubic within ``1e-3`` of the scale of ``sigma`` are
+      checked on the exact function. For a modal plant with a rigid mode the grid covers only
+      the window where ``|c1 tau + c0|``, the rigid part of ``sigma``, is within the sum of the
+      flexible modes' amplitudes (:meth:`~slewopt.ocp.modalflow.ModalFlow.zero_window`):
+      outside it no zero is possible (a bound, not a sample);
+    * the arcs are longer than twice that matching tolerance, and at every zero
+      ``|sigma'| tf / max|sigma| >= SLOPE_TOL`` (a nearly tangent zero, a switch pair being
+      born, is placed by the rounding of ``sigma`` no better than the tolerance);
     * ``u = -u_max sign(sigma)`` on every arc: ``-u sigma`` is nowhere below
-      ``-sign_tol max|sigma|`` on the grid plus seven direct samples per arc, and positive
+      ``-sign_tol max|sigma|`` on the same grid (all of ``[0, tf]``) plus seven direct samples
+      per arc, and positive
       somewhere on each arc (a singular arc, ``sigma = 0`` on an interval, cannot occur for a
       controllable system: ``sigma`` is analytic and not identically zero);
     * ``sigma`` vanishes at the switches, ``max|sigma(t_i)| / max|sigma| <= switching_tol``;
@@ -378,7 +397,7 @@ def certify(
     # Switching function on a grid resolving the fastest mode, and all its zeros.
     m = max(n_grid - 1, grid_points(A, tf))
     t, sigma, _ = switching_function(A, b, lam_f, tf, m)
-    _, zeros, _ = switching_zeros(A, b, lam_f, tf, m)
+    _, zeros, slopes = switching_zeros(A, b, lam_f, tf, m)
     eighth = [scipy.linalg.expm(A * ((c - a) / 8)) for a, c, _ in bang.segments()]
     rows: list[NDArray[np.float64]] = [np.empty(0)] * ts.size
     P = np.eye(n)
@@ -398,6 +417,21 @@ def certify(
             f"{max_sw:.3e} > {switching_tol:.1e} (the costate cannot make all {ts.size} "
             f"switches and H = 0 hold)")
     tol_t = 1e-9 * tf
+    gaps = np.diff(np.r_[0.0, ts, tf])
+    if gaps.size and np.min(gaps) <= 2 * tol_t:
+        i = int(np.argmin(gaps))
+        costate_reasons.append(
+            f"arc {i + 1} lasts {gaps[i]:.2e} s, not more than twice the tolerance {tol_t:.1e} s "
+            f"of matching zeros of sigma to switches: the two cannot be told apart")
+    # a zero's position is fixed by sigma to ~ eps max|sigma| / |sigma'|: a slope below
+    # SLOPE_TOL max|sigma| / tf leaves it uncertain by more than ~2e-10 tf, a fifth of tol_t
+    rel_slope = np.abs(slopes) * tf / smax
+    if rel_slope.size and np.min(rel_slope) < SLOPE_TOL:
+        i = int(np.argmin(rel_slope))
+        costate_reasons.append(
+            f"sigma is nearly tangent to zero at t = {zeros[i]:.9g} s: |sigma'| tf / max|sigma| "
+            f"= {rel_slope[i]:.1e} < {SLOPE_TOL:.0e}, so its position is not determined to the "
+            f"matching tolerance (a double zero: a switch pair being born or merging)")
     unmatched_z = [z for z in zeros if ts.size == 0 or np.min(np.abs(ts - z)) > tol_t]
     unmatched_s = [s for s in ts if zeros.size == 0 or np.min(np.abs(zeros - s)) > tol_t]
     if unmatched_z or unmatched_s:
