@@ -6,7 +6,7 @@ from slewopt.cli import mintime_variants
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.jobs.mintime import min_time
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
-from slewopt.ocp.solve import TRANSCRIPTIONS
+from slewopt.ocp.solve import COLLOCATION_BUDGET, TRANSCRIPTIONS
 from slewopt.progress import Reporter
 
 __all__ = ["register", "run"]
@@ -32,6 +32,9 @@ def register(sub) -> None:
     p.add_argument("--mesh", type=int, default=None, metavar="N",
                    help="collocation intervals, 2 to 20000 (default: scaled to the "
                    "highest mode)")
+    p.add_argument("--time-budget", type=float, default=None, metavar="S",
+                   help=f"wall seconds the collocation pipeline may run (default "
+                   f"{COLLOCATION_BUDGET:g}); at the budget it stops and says how far it got")
     p.add_argument("--rate-limit", type=float, default=None, metavar="R",
                    help="torque-rate limit |du/dt| <= R, in the problem's torque unit per s "
                    "(default: the file's maneuver.torque_rate_limit, if any); solved to exact "
@@ -53,7 +56,8 @@ def run(args) -> int:
     res = min_time(problem, args.modes, elements=args.elements, model=args.model,
                    method=args.method, transcription=args.transcription, mesh=args.mesh,
                    rate_limit=args.rate_limit, robust=args.robust,
-                   robust_models=args.robust_models, progress=progress)
+                   robust_models=args.robust_models, progress=progress,
+                   time_budget=args.time_budget)
     if args.plot:
         progress(f"plotting {args.plot}")
         res.plot(args.plot)

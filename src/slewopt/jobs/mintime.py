@@ -28,7 +28,7 @@ from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.problem import Dynamics, MinTimeOCP
 from slewopt.ocp.result import MinTimeResult
-from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.ocp.solve import COLLOCATION_BUDGET, TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.readout import Readout, readout
 from slewopt.problem.spec import DisplayUnits, LumpedStructure, Problem
 from slewopt.problem.units import to_display
@@ -147,7 +147,8 @@ def tf_digits(tf: float, error: float | None) -> str:
     return f"{tf:.{max(0, min(12, 1 - math.floor(math.log10(error))))}f}"
 
 
-def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float | None, str]:
+def _tf_error(res: MinTimeResult, modal, m, transcription: str, time_budget=None,
+              progress=None) -> tuple[float | None, str]:
     """The estimated error of an uncertified ``res.tf`` and what it rests on.
 
     A bang-bang candidate that reaches the target is a slew, so its ``tf`` bounds the minimum
@@ -169,7 +170,11 @@ def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float |
                      modal.rest_state(m.start + m.angle), m.torque_limit,
                      tf_min=1e-3 * res.tf_rigid)
     try:
-        coarse = TRANSCRIPTIONS[transcription]().transcribe(ocp, half).tf
+        if progress is not None:
+            progress(f"error estimate: the collocation on {half} intervals")
+        coarse = TRANSCRIPTIONS[transcription]().transcribe(
+            ocp, half, progress=progress,
+            time_budget=COLLOCATION_BUDGET if time_budget is None else time_budget).tf
     except RuntimeError as exc:
         return None, f"accuracy unknown: the collocation on {half} intervals failed ({exc})"
     err = abs(col.tf - coarse)
@@ -183,6 +188,7 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
              rate_limit: float | None = None, robust: bool = False,
              robust_models: str | Sequence[float] | None = None,
              progress: Callable[[str], None] | None = None,
+             time_budget: float | None = None,
              ) -> MinTime | RateLimitedMinTime | RobustMinTime:
     """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
 
@@ -219,6 +225,10 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
         corners ``sqrt(1 -+ stiffness)`` of the problem's [uncertainty]). Not with a rate limit.
     progress : callable, optional
         Called with a line per stage of the pipeline.
+    time_budget : float, optional
+        Wall seconds the collocation pipeline may run (``--time-budget``; default
+        :data:`~slewopt.ocp.solve.COLLOCATION_BUDGET`), and again the half-mesh collocation
+        that estimates an uncertified collocation answer's error; plain problem.
 
     Returns
     -------
@@ -249,6 +259,8 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
         check_rate_limit(prob, rate, rate_limit)
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"--method = {method!r}: must be one of auto, costate, collocation")
+    if time_budget is not None:
+        time_budget = check_positive(time_budget, "--time-budget", "s")
     is_robust = bool(robust) or robust_models is not None
     if is_robust and rate is not None:
         src = "--rate-limit" if rate_limit is not None else "maneuver.torque_rate_limit"
@@ -267,11 +279,12 @@ def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
                                 progress=progress)
     res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
                          transcription=TRANSCRIPTIONS[transcription](), mesh=mesh,
-                         progress=progress, method=method)
+                         progress=progress, method=method, time_budget=time_budget)
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
                                     m.alpha).tf
     d = res.summary()
-    err, basis = (None, None) if res.certified else _tf_error(res, modal, m, transcription)
+    err, basis = ((None, None) if res.certified else
+                  _tf_error(res, modal, m, transcription, time_budget, progress))
     d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
              rate_limit=None, tf_error_estimate=err, tf_error_basis=basis,
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",

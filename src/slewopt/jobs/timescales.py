@@ -19,11 +19,12 @@ from slewopt.model.modal import ModalModel
 
 __all__ = ["MAX_FAST_RATIO", "MIN_SLOW_RATIO", "TimeScales", "time_scales"]
 
-MAX_FAST_RATIO = 1e5
+MAX_FAST_RATIO = 2e5
 """Largest ``omega_max t_rigid`` (fastest modeled mode [rad/s] times the rigid bang-bang time
-[s]) the minimum-time jobs solve: about 16000 periods of that mode per slew. The two-mass
-benchmark certifies in 0.1 s at 4e3, takes 7 s and is not certified at 4e4, grinds 71 s at 4e5;
-the paper's structure at 10 modes is at 1.1e4."""
+[s]) the minimum-time jobs solve: about 32000 periods of that mode per slew. The paper's
+structure is at 1.1e4 with 10 exact modes, 4.5e4 with 20, 1.05e5 with 30 and 1.9e5 with 40
+(all certified, `bench/mintime_modes.py`); the two-mass benchmark certifies at 4e4 (0.3 s CPU)
+and 2e5 (1.1 s) but its costate search does not converge at 4e5 (a 1e10 N/m spring)."""
 
 MIN_SLOW_RATIO = 1e-3
 """Smallest ``omega_min t_rigid`` (slowest flexible mode [rad/s] times the rigid time [s]) the

@@ -199,8 +199,9 @@ class ModalFlow:
 
     def zero_window(self, lam: ArrayLike, tf: float) -> tuple[float, float] | None:
         """``[t_lo, t_hi]`` in ``[0, tf]`` outside which ``sigma(t) = lam^T expm(A (tf - t)) b``
-        provably has no zero, or ``None`` when it has no zero at all: ``|c1 tau + c0| > sum_k amp_k`` (:meth:`sigma_envelope`) leaves no room for one.
-        The whole interval when there is no rigid mode."""
+        provably has no zero, or ``None`` when it has no zero at all: where
+        ``|c1 tau + c0| > sum_k amp_k`` (:meth:`sigma_envelope`) the rigid line leaves no room
+        for one. The whole interval when there is no rigid mode."""
         c1, c0, amp = self.sigma_envelope(lam)
         bound = float(np.sum(amp))
         if not np.any(self.omega == 0) or not np.isfinite(bound):

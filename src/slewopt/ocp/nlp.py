@@ -36,6 +36,61 @@ __all__ = ["CollocationSolution", "SolveStats", "Transcription"]
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
+HEARTBEAT_SECONDS = 15.0
+"""Seconds between the progress lines of a running IPOPT solve (``progress`` given)."""
+
+
+class _Heartbeat(ca.Callback):
+    """IPOPT's iteration callback: a progress line every :data:`HEARTBEAT_SECONDS` and a stop
+    (IPOPT status ``User_Requested_Stop``) once ``budget`` seconds have passed since ``t0`` (the
+    start of the NLP's construction)."""
+
+    def __init__(self, nx: int, ng: int, tf_scale: float, say: Callable[[str], None],
+                 budget: float, label: str, t0: float) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.tf_scale, self.say = nx, ng, tf_scale, say
+        self.budget, self.label = budget, label
+        self.iterations = 0
+        self.tf = math.nan
+        self.stopped = False
+        self.t0, self.last = t0, time.perf_counter()
+        self.construct("heartbeat", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.iterations += 1
+        self.tf = float(arg[0][-1]) * self.tf_scale
+        now = time.perf_counter()
+        if now - self.last >= HEARTBEAT_SECONDS:
+            self.last = now
+            self.say(f"{self.label}: IPOPT iteration {self.iterations}, tf = {self.tf:.9g} s, "
+                     f"{now - self.t0:.0f} s of the {self.budget:.0f} s budget")
+        if now - self.t0 > self.budget:
+            self.stopped = True
+            return [1]
+        return [0]
+
 
 # --------------------------------------------------------------------------------------------
 # Solution
@@ -208,6 +263,9 @@ class Transcription(ABC):
         ocp: MinTimeOCP,
         mesh: int | Sequence[float] | np.ndarray,
         guess: CollocationSolution | None = None,
+        *,
+        progress: Callable[[str], None] | None = None,
+        time_budget: float | None = None,
     ) -> CollocationSolution:
         """Transcribe ``ocp`` on ``mesh`` and solve it with IPOPT.
 
@@ -221,6 +279,12 @@ class Transcription(ABC):
         guess : CollocationSolution, optional
             A solution of the same problem (any mesh, any transcription) to start from; the
             rigid bang-bang maneuver otherwise.
+        progress : callable, optional
+            Receives a line every :data:`HEARTBEAT_SECONDS` while IPOPT runs (iteration,
+            current ``tf``, time used).
+        time_budget : float, optional
+            Wall seconds IPOPT may run; at the budget it is stopped and the solve fails with a
+            message that says so (status ``User_Requested_Stop``).
 
         Returns
         -------
@@ -229,7 +293,8 @@ class Transcription(ABC):
         Raises
         ------
         OCPSolveError
-            When the bounds are provably contradictory or IPOPT fails.
+            When the bounds are provably contradictory or IPOPT fails or is stopped at the
+            time budget.
         """
         _check_bounds(ocp)
         mesh = as_mesh(mesh)
@@ -294,13 +359,27 @@ class Transcription(ABC):
         }
         opts.update({(k if k.startswith("ipopt.") or k in ("print_time",) else f"ipopt.{k}"): v
                      for k, v in self.ipopt_options.items()})
+        beat = None
+        if progress is not None or time_budget is not None:
+            beat = _Heartbeat(V.numel(), g.numel(), Ts, progress or (lambda _msg: None),
+                              math.inf if time_budget is None else float(time_budget),
+                              f"{self.name} collocation", t_build)
+            opts["iteration_callback"] = beat
         solver = ca.nlpsol("ocp", "ipopt", {"x": V, "f": J, "g": g}, opts)
         build_s = time.perf_counter() - t_build
+        if progress is not None:
+            progress(f"{self.name} collocation: NLP of {V.numel()} variables and {g.numel()} "
+                     f"constraints built in {build_s:.1f} s; IPOPT running")
         t0 = time.perf_counter()
         res = solver(x0=v0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         solve_s = time.perf_counter() - t0
         st = solver.stats()
         status = str(st.get("return_status", "unknown"))
+        if beat is not None and beat.stopped:
+            raise OCPSolveError(
+                f"{self.name} transcription ({mesh.size - 1} intervals) stopped at its time "
+                f"budget of {beat.budget:.0f} s after {beat.iterations} IPOPT iterations "
+                f"(tf = {beat.tf:.9g} s, not converged)", status="Time_Budget_Exceeded")
         iters = int(st.get("iter_count", -1))
         gv = np.array(res["g"], dtype=float).ravel()
         viol = np.maximum(np.maximum(lbg - gv, gv - ubg), 0.0)

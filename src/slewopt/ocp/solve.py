@@ -25,6 +25,7 @@ are reported uncertified (their accuracy is the transcription's).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -51,7 +52,8 @@ from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
 from slewopt.progress import bar
 
-__all__ = ["TRANSCRIPTIONS", "modal_continuation", "solve_min_time", "switching_structure"]
+__all__ = ["COLLOCATION_BUDGET", "TRANSCRIPTIONS", "TRIAL_EVALUATIONS", "modal_continuation",
+           "solve_min_time", "switching_structure"]
 
 
 def _zeros(t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
@@ -105,6 +107,11 @@ def _modal_indices(n_modes: int, k: int) -> np.ndarray:
     """State indices of the first ``k`` modes of a modal state ``(eta, eta')``."""
     return np.concatenate([np.arange(k), n_modes + np.arange(k)])
 
+
+COLLOCATION_BUDGET = 300.0
+"""Default wall seconds of the collocation pipeline (:func:`solve_min_time`'s
+``time_budget``): the paper's structure at 10 modes needs well under a minute; at 20 modes a
+400-interval mesh cannot resolve the fastest mode and IPOPT ran for over 25 minutes."""
 
 TRIAL_EVALUATIONS = 800
 """Evaluations of the extremal control a continuation step of more than one mode may spend
@@ -201,6 +208,7 @@ def solve_min_time(
     tf_max: float = np.inf,
     progress: Callable[[str], None] | None = None,
     method: str = "auto",
+    time_budget: float | None = None,
 ) -> MinTimeResult:
     """Minimum-time rest-to-rest slew of a linear modal plant.
 
@@ -229,6 +237,11 @@ def solve_min_time(
         collocation pipeline if it fails; ``"costate"``: the continuation only;
         ``"collocation"``: the collocation pipeline only (always for rate limits and path
         bounds).
+    time_budget : float, optional
+        Wall seconds the collocation pipeline may spend (default :data:`COLLOCATION_BUDGET`):
+        IPOPT is stopped at the budget and the seeds after it are skipped; the continuation's
+        uncertified answer, when there is one, is returned with the reasons, else the solve
+        fails saying how far it got.
 
     Returns
     -------
@@ -241,17 +254,27 @@ def solve_min_time(
     """
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"method = {method!r}: must be 'auto', 'costate' or 'collocation'")
+    budget = COLLOCATION_BUDGET if time_budget is None else float(time_budget)
+    if not budget > 0:
+        raise ValueError(f"time_budget = {time_budget!r}: must be a number of seconds > 0")
     with one_blas_thread():  # small dense matrices: threads only cost here
         t_start = time.perf_counter()
         tried: list[str] = []
         bang_bang = rate_limit is None and not path_bounds
+        candidate = None
         if bang_bang and method != "collocation":
             res = _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
                                  final=method == "costate")
-            if res is not None:
+            if res is not None and (res.certified or method == "costate"):
                 return res
+            candidate = res
+            if progress is not None:
+                progress(f"falling back to collocation (budget {budget:.0f} s)"
+                         + (": the continuation's uncertified answer is kept unless it "
+                            "certifies one" if candidate is not None else ""))
         return _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
-                                  path_bounds, tf_max, progress, t_start, tried)
+                                  path_bounds, tf_max, progress, t_start, tried,
+                                  budget=budget, candidate=candidate)
 
 
 def _tf_rigid(modal: ModalModel, angle: float, u_max: float) -> float:
@@ -261,7 +284,8 @@ def _tf_rigid(modal: ModalModel, angle: float, u_max: float) -> float:
 
 def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried, *, final):
     """The costate continuation and its certificate; ``None`` (with ``tried`` filled) when it
-    fails and a fallback may follow (``final`` returns the failure instead)."""
+    fails and a fallback may follow (``final`` raises instead); an uncertified result when it
+    found an extremal the certificate refuses (``tried`` says why)."""
     say = progress or (lambda _msg: None)
     x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
     A, B = np.asarray(modal.A), np.asarray(modal.B[:, 0])
@@ -296,17 +320,25 @@ def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
         f"({time.perf_counter() - t0:.2f} s)")
     if not cert.certified:
         tried.append(f"costate continuation: not certified ({'; '.join(cert.reasons)})")
-        if not final:
-            return None
     return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info, certificate=cert,
                                         seed="costate continuation", tried=tuple(tried),
                                         seconds=time.perf_counter() - t_start)
 
 
+def _kept(candidate: MinTimeResult, tried, t_start) -> MinTimeResult:
+    """The continuation's uncertified answer, with everything tried after it."""
+    return dataclasses.replace(candidate, tried=tuple(tried),
+                               solve_seconds=time.perf_counter() - t_start)
+
+
 def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
-                       path_bounds, tf_max, progress, t_start, tried):
-    """The collocation pipeline (steps 1-3 of the module's description)."""
+                       path_bounds, tf_max, progress, t_start, tried, *, budget=math.inf,
+                       candidate=None):
+    """The collocation pipeline (steps 1-3 of the module's description), within ``budget``
+    wall seconds from its start; ``candidate`` (the continuation's uncertified answer) is
+    returned when it certifies nothing."""
     say = progress or (lambda _msg: None)
+    t_fallback = time.perf_counter()
     transcription = transcription or Trapezoidal()
     x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
     A, B = np.asarray(modal.A), np.asarray(modal.B[:, 0])
@@ -315,11 +347,26 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
     ocp = MinTimeOCP(Dynamics.from_model(modal), x0, xf, u_max, tf_min=1e-3 * tf_rigid,
                      tf_max=tf_max, rate_limit=rate_limit, path_bounds=path_bounds or {})
     n_int = mesh or _default_mesh(modal, tf_rigid)
+    periods = float(modal.omega[-1]) * tf_rigid / (2 * np.pi) if modal.n_modes > 1 else 0.0
+    coarse = (f" (the fastest mode makes {periods:.0f} periods in the slew, "
+              f"{n_int / periods:.2g} intervals per period: not resolved, the collocation is "
+              f"only a seed)" if periods > n_int else "")
     say(f"collocation: {type(transcription).__name__}, {n_int} intervals, "
-        f"{modal.n_modes - 1} flexible modes")
+        f"{modal.n_modes - 1} flexible modes{coarse}, IPOPT budget {budget:.0f} s")
     try:
-        col = transcription.transcribe(ocp, n_int)
+        col = transcription.transcribe(ocp, n_int, progress=progress, time_budget=budget)
     except OCPSolveError as exc:
+        if exc.status == "Time_Budget_Exceeded":
+            tried.append(f"collocation: {exc}{coarse}")
+            if candidate is not None:
+                say("collocation stopped at its budget: returning the continuation's "
+                    "uncertified answer")
+                return _kept(candidate, tried, t_start)
+            raise OCPSolveError(f"{exc}{coarse}; try fewer modes, a coarser --mesh or "
+                                f"--method costate", status=exc.status) from None
+        if candidate is not None:
+            tried.append(f"collocation: {exc}")
+            return _kept(candidate, tried, t_start)
         if rate_limit is not None or path_bounds or math.isfinite(tf_max):
             raise
         # Free tf and |u| <= u_max only: a stable plant (modes undamped or damped) reaches
@@ -357,6 +404,12 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
         candidates.append((f"fixed-grid LP ({steps} steps)", lambda s=steps: lp_seed(s)))
     best = None
     for label, make in candidates:
+        spent = time.perf_counter() - t_fallback
+        if spent > budget:
+            tried.append(f"{label}: not tried (the collocation pipeline's budget of "
+                         f"{budget:.0f} s was spent, {spent:.0f} s)")
+            say(f"{label}: skipped, the budget of {budget:.0f} s is spent")
+            continue
         try:
             first, times, tf0 = make()
         except Exception as exc:  # a seed that cannot be formed is just skipped
@@ -378,6 +431,8 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
         tried.append(f"{label}: not certified ({'; '.join(cert.reasons)})")
         if best is None:
             best = (bang, info, cert, label)
+    if candidate is not None:
+        return _kept(candidate, tried, t_start)
     if best is not None:
         bang, info, cert, label = best
         return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info,
