@@ -25,7 +25,7 @@ from slewopt.ocp.extremal import (
 )
 from slewopt.ocp.modalflow import modal_structure
 
-__all__ = ["NORMALITY_TOL", "SLOPE_TOL", "Certificate", "certify", "controllability"]
+__all__ = ["NORMALITY_TOL", "PBH_TOL", "SLOPE_TOL", "Certificate", "certify", "controllability"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -126,6 +126,11 @@ NORMALITY_TOL = float(np.sqrt(np.finfo(float).eps))
 of two eigenvalues counts as zero in :func:`controllability` (see there for why)."""
 
 
+PBH_TOL = 1e-12
+"""Threshold of the Popov-Belevitch-Hautus test :func:`controllability` applies to a plant that
+is not modal (on its balanced realisation, time in units of the inverse spectral radius)."""
+
+
 def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
     """Why the single-input ``(A, B)`` is not controllable (not *normal*), or ``None``.
 
@@ -148,7 +153,10 @@ def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
     For any other ``A`` the Popov-Belevitch-Hautus test runs on a scaled realisation: ``A``
     balanced by a diagonal similarity (:func:`scipy.linalg.matrix_balance`) and divided by its
     spectral radius (a change of the time unit), ``B`` to unit norm; uncontrollable when
-    ``min_mu sigma_min([A - mu I, B]) <= NORMALITY_TOL`` over the eigenvalues ``mu``.
+    ``min_mu sigma_min([A - mu I, B]) <= PBH_TOL`` over the eigenvalues ``mu``. That measure is
+    invariant to the time unit but not to every scaling of the state (a wide spectrum makes it
+    small: 1e-9 for six decades of frequencies), hence the lower threshold; slewopt's own
+    plants are modal and take the test above.
     """
     A, b = as_system(A, B)
     found = modal_structure(A)
@@ -200,10 +208,10 @@ def controllability(A: ArrayLike, B: ArrayLike) -> str | None:
     n = A.shape[0]
     pbh = min(np.linalg.svd(np.column_stack([As - mu * np.eye(n), bs]), compute_uv=False)[-1]
               for mu in np.linalg.eigvals(As))
-    if pbh <= NORMALITY_TOL:
+    if pbh <= PBH_TOL:
         return (f"(A, B) is not controllable (PBH test on the balanced realisation, time in "
                 f"units of 1 / spectral radius: smallest singular value of [A - mu I, B] = "
-                f"{pbh:.1e} <= {NORMALITY_TOL:.1e})")
+                f"{pbh:.1e} <= {PBH_TOL:.0e})")
     return None
 
 
