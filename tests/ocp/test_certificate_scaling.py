@@ -58,11 +58,9 @@ def _backwards(omega, beta, lam, tf=TF, u_max=1.0):
 def _lam():
     """A costate whose rigid line crosses zero at tf / 2 and whose modes add small wiggles, so
     that sigma has a cluster of zeros around mid-slew (as a slew's optimum has)."""
-    k = OMEGA.size
-    lq = np.array([2.0, 0.01, 0.004, 0.003, 0.002, 0.002, 0.003])
+    lq = np.array([2.0, 0.01, 0.004, 0.003, 0.002, 0.002, 0.003])  # rigid: beta_0 (2 tau - 1)
     lp = np.array([-1.0, 0.02, -0.01, 0.004, -0.003, 0.01, -0.02])
-    lq[0], lp[0] = 2.0, -1.0  # beta_0 (2 tau - 1): zero at tau = tf / 2
-    assert lq.size == k
+    assert lq.size == lp.size == OMEGA.size
     return np.concatenate([lq, lp])
 
 
@@ -80,7 +78,7 @@ def spread():
 
 
 def test_backwards_construction_reaches_the_target(spread):
-    A, b, x0, xf, bang, _ = spread
+    A, b, x0, _, bang, _ = spread
     flow = ModalFlow.of(A, b)
     x_tf = flow.bang_bang(x0, bang)[0]
     assert np.max(np.abs(x_tf)) < 1e-12 * np.max(np.abs(x0))
@@ -100,7 +98,7 @@ def test_six_decades_of_frequencies_certify(spread):
 def test_the_verdict_does_not_depend_on_the_time_unit(spread):
     """s = c t with c = 1e3: omega / c, beta / c^2, velocities / c, costate (c lam_q,
     c^2 lam_p); the same slew in other units, and the same verdicts."""
-    A, b, x0, xf, bang, lam = spread
+    _, _, x0, xf, bang, lam = spread
     c = 1e3
     k = OMEGA.size
     As, bs = _modal(OMEGA / c, BETA / c**2)
