@@ -46,7 +46,7 @@ from slewopt.ocp.extremal import (
     single_threaded,
 )
 from slewopt.ocp.gridlp import lp_min_time
-from slewopt.ocp.nlp import Transcription
+from slewopt.ocp.nlp import HEARTBEAT_SECONDS, Transcription
 from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
@@ -171,9 +171,18 @@ def modal_continuation(
         guess[: k_done], guess[k: k + k_done] = lam[: k_done], lam[k_done:]
         t0 = time.perf_counter()
         budget = {} if k == k_done + 1 else {"max_evaluations": TRIAL_EVALUATIONS}
+        heard = [t0]
+
+        def heartbeat(msg: str, k=k, t0=t0, heard=heard) -> None:
+            now = time.perf_counter()  # the search's own lines, at most one per 15 s
+            if now - heard[0] >= HEARTBEAT_SECONDS:
+                heard[0] = now
+                say(f"costate continuation to {k - 1} flexible modes, "
+                    f"{now - t0:.0f} s: {msg}")
+
         try:
             bang_k, lam_k, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf,
-                                                    **budget)
+                                                    progress=heartbeat, **budget)
         except CostateShootingError as exc:
             if budget:
                 step = max(1, (k - k_done) // 2)
@@ -410,6 +419,7 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
                          f"{budget:.0f} s was spent, {spent:.0f} s)")
             say(f"{label}: skipped, the budget of {budget:.0f} s is spent")
             continue
+        say(f"seed: {label} ({spent:.0f} s of the {budget:.0f} s budget)")
         try:
             first, times, tf0 = make()
         except Exception as exc:  # a seed that cannot be formed is just skipped
