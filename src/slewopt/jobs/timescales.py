@@ -1,7 +1,7 @@
 """The time scales of a minimum-time slew: the rigid time against the modeled frequencies.
 
 The minimum-time solvers resolve every modeled mode over the whole slew (the switching function
-on a grid finer than the fastest period, the certificate's controllability test on ``(A, B)``):
+on a grid finer than the fastest period, the costate search's Newton steps on all modes at once):
 their work and their conditioning follow the dimensionless products ``omega t_rigid`` of the
 fastest and of the slowest flexible mode. Far outside the range where they are reliable they
 grind for minutes or fail with a misleading message (a near-rigid soft mode is no infeasibility),
@@ -72,8 +72,9 @@ class TimeScales:
             return (f"{modes_flag} {n}: the time scales are {self.fast:.2g} apart, at most "
                     f"{MAX_FAST_RATIO:.0e} (the highest modeled mode, {w / (2 * math.pi):.4g} Hz, "
                     f"makes {w * tr / (2 * math.pi):.3g} oscillations during the rigid slew time "
-                    f"{tr:.4g} s): resolving it would grind for minutes and its certificate is "
-                    f"ill-conditioned; try fewer modes ({fewer})"
+                    f"{tr:.4g} s): the costate search is not reliable this far (it stops "
+                    f"converging near 4e5 on the two-mass problem) and a collocation cannot "
+                    f"resolve the mode; try fewer modes ({fewer})"
                     + (", or --model exact for a beam model" if model_hint else ""))
         if self.slow < MIN_SLOW_RATIO:
             w = self.omega[0]
