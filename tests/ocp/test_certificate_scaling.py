@@ -174,3 +174,23 @@ def test_polish_returns_perturbed_switches_to_the_extremal():
     assert before > 1e-8 and after < 1e-13 and steps >= 2
     np.testing.assert_allclose(polished.switch_times, bang.switch_times, atol=1e-12)
     assert polished.tf == pytest.approx(bang.tf, abs=1e-12)
+
+
+@pytest.mark.parametrize(("gap", "certified"), [(1e-6, True), (1e-8, False)])
+def test_a_nearly_tangent_pair_of_zeros_is_refused(gap, certified):
+    """sigma = 2 tau + c0 + 0.5 cos(20 tau) touching zero at a local maximum, lifted so that
+    it has two zeros ``gap`` apart: at 1e-8 s the slopes there, |sigma''| gap / 2, are 7e-7 of
+    max|sigma| / tf, below SLOPE_TOL, so the pair's position is rounding (refused); at 1e-6 it
+    is a pair like any other (certified)."""
+    w, a, c1 = 20.0, 0.5, 2.0
+    tau = (np.arcsin(c1 / (a * w)) + 2 * np.pi) / w  # sigma' = c1 - a w sin(w tau) = 0
+    d2 = -a * w**2 * np.cos(w * tau)
+    c0 = -c1 * tau - a * np.cos(w * tau) - 0.5 * d2 * (gap / 2) ** 2
+    A, b, x0, xf, bang, lam = _backwards(np.array([0.0, w]), np.array([1.0, 1.0]),
+                                         np.array([c1, 0.0, c0, a]))
+    assert bang.n_switches == 5
+    assert np.diff(bang.switch_times)[-1] == pytest.approx(gap, rel=0.05)  # 1e-8: rounding
+    cert = certify(A, b, x0, xf, bang, costate=lam)
+    assert cert.certified == certified, cert.reasons
+    if not certified:
+        assert any("nearly tangent to zero at t = 0.67577283" in r for r in cert.reasons)
