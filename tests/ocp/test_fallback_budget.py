@@ -82,3 +82,23 @@ def test_adaptive_continuation_finds_the_same_extremal():
     np.testing.assert_allclose(b.switch_times, a.switch_times, atol=1e-9)
     assert all(re.search(r"\(\d+ Newton steps, \d+\.\d\d s\)$", s) for s in lines
                if "flexible modes, tf" in s)
+
+
+def test_collocation_says_how_far_it_got_while_it_runs(two_mass, monkeypatch):
+    """The progress thread's lines (every HEARTBEAT_SECONDS; shortened here) name the phase."""
+    import slewopt.ocp.nlp as nlp
+
+    p, modal = two_mass
+    m = p.maneuver
+    monkeypatch.setattr(nlp, "HEARTBEAT_SECONDS", 0.002)
+    lines: list[str] = []
+    res = solve_min_time(modal, m.start, m.angle, m.torque_limit, method="collocation",
+                         progress=lines.append)
+    assert res.certified
+    ticks = [s for s in lines if "IPOPT at iteration" in s or "building the NLP" in s]
+    assert ticks and all(s.startswith("trapezoidal collocation: ") for s in ticks)
+    n = len(lines)
+    import time
+
+    time.sleep(0.02)  # the thread ended with the solve
+    assert len(lines) == n

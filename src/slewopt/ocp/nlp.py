@@ -8,7 +8,9 @@ the strategies are in :mod:`slewopt.ocp.collocation`.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
@@ -41,9 +43,9 @@ HEARTBEAT_SECONDS = 15.0
 
 
 class _Heartbeat(ca.Callback):
-    """IPOPT's iteration callback: a progress line every :data:`HEARTBEAT_SECONDS` and a stop
-    (IPOPT status ``User_Requested_Stop``) once ``budget`` seconds have passed since ``t0`` (the
-    start of the NLP's construction)."""
+    """IPOPT's iteration callback: it records the iteration and ``tf`` (for the progress lines
+    of :meth:`watch`) and stops IPOPT (status ``User_Requested_Stop``) at the first iteration
+    after ``budget`` seconds have passed since ``t0`` (the start of the NLP's construction)."""
 
     def __init__(self, nx: int, ng: int, tf_scale: float, say: Callable[[str], None],
                  budget: float, label: str, t0: float) -> None:
@@ -53,7 +55,7 @@ class _Heartbeat(ca.Callback):
         self.iterations = 0
         self.tf = math.nan
         self.stopped = False
-        self.t0, self.last = t0, time.perf_counter()
+        self.t0 = t0
         self.construct("heartbeat", {})
 
     def get_n_in(self) -> int:
@@ -81,15 +83,41 @@ class _Heartbeat(ca.Callback):
     def eval(self, arg):
         self.iterations += 1
         self.tf = float(arg[0][-1]) * self.tf_scale
-        now = time.perf_counter()
-        if now - self.last >= HEARTBEAT_SECONDS:
-            self.last = now
-            self.say(f"{self.label}: IPOPT iteration {self.iterations}, tf = {self.tf:.9g} s, "
-                     f"{now - self.t0:.0f} s of the {self.budget:.0f} s budget")
-        if now - self.t0 > self.budget:
+        if time.perf_counter() - self.t0 > self.budget:
             self.stopped = True
             return [1]
         return [0]
+
+    def state(self) -> str:
+        """How far IPOPT has got (a progress line)."""
+        now = time.perf_counter()
+        tf = f", tf = {self.tf:.9g} s" if self.iterations else ""
+        return (f"{self.label}: IPOPT at iteration {self.iterations}{tf}, "
+                f"{now - self.t0:.0f} s of the {self.budget:.0f} s budget"
+                + (" (over it: it stops at the end of this iteration)"
+                   if now - self.t0 > self.budget else ""))
+
+
+@contextlib.contextmanager
+def _ticking(say: Callable[[str], None] | None, state: list[Callable[[], str]]):
+    """A thread that calls ``say(state[0]())`` every :data:`HEARTBEAT_SECONDS` inside the block
+    (the NLP's construction, then IPOPT's run: CasADi releases the GIL while IPOPT runs, so the
+    lines come also inside a long iteration). Nothing without ``say``."""
+    if say is None:
+        yield
+        return
+    done = threading.Event()
+
+    def run() -> None:
+        while not done.wait(HEARTBEAT_SECONDS):
+            say(state[0]())
+
+    th = threading.Thread(target=run, daemon=True, name="ipopt-heartbeat")
+    th.start()
+    try:
+        yield
+    finally:
+        done.set()
 
 
 # --------------------------------------------------------------------------------------------
@@ -283,8 +311,9 @@ class Transcription(ABC):
             Receives a line every :data:`HEARTBEAT_SECONDS` while IPOPT runs (iteration,
             current ``tf``, time used).
         time_budget : float, optional
-            Wall seconds IPOPT may run; at the budget it is stopped and the solve fails with a
-            message that says so (status ``User_Requested_Stop``).
+            Wall seconds the construction and IPOPT may take; IPOPT is stopped at its first
+            iteration past the budget and the solve fails with a message that says so
+            (:class:`OCPSolveError` status ``"Time_Budget_Exceeded"``).
 
         Returns
         -------
@@ -296,9 +325,16 @@ class Transcription(ABC):
             When the bounds are provably contradictory or IPOPT fails or is stopped at the
             time budget.
         """
+        t_build = time.perf_counter()
+        state = [lambda: f"{self.name} collocation: building the NLP, "
+                         f"{time.perf_counter() - t_build:.0f} s"]
+        with _ticking(progress, state):
+            return self._transcribe(ocp, mesh, guess, progress, time_budget, state, t_build)
+
+    def _transcribe(self, ocp, mesh, guess, progress, time_budget, state, t_build):
+        """:meth:`transcribe`'s body (``state[0]``: what the progress thread says)."""
         _check_bounds(ocp)
         mesh = as_mesh(mesh)
-        t_build = time.perf_counter()
         system = linear_system(ocp)
         lay = self._layout(mesh)
         if guess is not None:
@@ -371,7 +407,10 @@ class Transcription(ABC):
             progress(f"{self.name} collocation: NLP of {V.numel()} variables and {g.numel()} "
                      f"constraints built in {build_s:.1f} s; IPOPT running")
         t0 = time.perf_counter()
-        res = solver(x0=v0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        if beat is not None:
+            state[0] = beat.state
+        with _ticking(progress, state):
+            res = solver(x0=v0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         solve_s = time.perf_counter() - t0
         st = solver.stats()
         status = str(st.get("return_status", "unknown"))
