@@ -371,8 +371,8 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
                 say("collocation stopped at its budget: returning the continuation's "
                     "uncertified answer")
                 return _kept(candidate, tried, t_start)
-            raise OCPSolveError(f"{exc}{coarse}; try fewer modes, a coarser --mesh or "
-                                f"--method costate", status=exc.status) from None
+            raise OCPSolveError(f"{exc}{coarse}; try fewer modes or --method costate",
+                                status=exc.status) from None
         if candidate is not None:
             tried.append(f"collocation: {exc}")
             return _kept(candidate, tried, t_start)
