@@ -66,16 +66,26 @@ def test_failed_collocation_is_a_solver_failure_not_infeasibility(tmp_path):
     assert "appears infeasible" not in msg and "solver failure" in msg
 
 
-def test_uncertified_tf_shows_only_the_digits_its_bracket_supports(tmp_path):
-    res = slewopt.min_time(_spring(tmp_path, "1e8"))
+def test_uncertified_tf_shows_only_the_digits_its_bracket_supports(tmp_path, monkeypatch):
+    """The 1e8 N/m spring certifies since the controllability test is scale-free (it used to be
+    refused as uncontrollable); a certificate that demands an exact terminal state makes the
+    same extremal uncertified, and its tf must then be printed with the digits its bracket
+    [rigid time, tf] supports."""
+    import slewopt.ocp.solve as solve_mod
+    from slewopt.ocp.certificate import certify
+
+    assert slewopt.min_time(_spring(tmp_path, "1e8")).certified
+    monkeypatch.setattr(solve_mod, "certify",
+                        lambda *a, **k: certify(*a, **{**k, "terminal_tol": 0.0}))
+    res = slewopt.min_time(_spring(tmp_path, "1e8"), method="costate")
     assert not res.certified
     d = json.loads(json.dumps(res.to_dict(), default=float))
     err = d["tf_error_estimate"]
     # a slew reaching the target bounds the minimum from above, the rigid time from below
-    assert err == pytest.approx(d["tf"] - TF_RIGID, rel=1e-9) and 0 < err < 0.01
+    assert err == pytest.approx(d["tf"] - TF_RIGID, rel=1e-6) and 0 < err < 1e-8
     line = next(s for s in res.summary().splitlines() if s.lstrip().startswith("tf "))
     shown = line.split()[1]
-    assert "NOT certified" in line and shown == f"{d['tf']:.4f}"  # error 5e-3: 4 decimals
+    assert "NOT certified" in line and shown == f"{d['tf']:.10f}"  # error 1.3e-9: 10 decimals
     assert f"{TF_RIGID:.9f}" in line
 
 
