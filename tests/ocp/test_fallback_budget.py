@@ -102,3 +102,21 @@ def test_collocation_says_how_far_it_got_while_it_runs(two_mass, monkeypatch):
 
     time.sleep(0.02)  # the thread ended with the solve
     assert len(lines) == n
+
+
+def test_one_progress_thread_per_solve(two_mass, monkeypatch):
+    """Its lines come at the heartbeat's pace, not twice as often (one thread, not two)."""
+    import threading
+
+    import slewopt.ocp.nlp as nlp
+
+    p, modal = two_mass
+    m = p.maneuver
+    monkeypatch.setattr(nlp, "HEARTBEAT_SECONDS", 0.002)
+    seen: list[int] = []
+
+    def say(_msg: str) -> None:
+        seen.append(sum(t.name == "ipopt-heartbeat" for t in threading.enumerate()))
+
+    solve_min_time(modal, m.start, m.angle, m.torque_limit, method="collocation", progress=say)
+    assert seen and max(seen) == 1

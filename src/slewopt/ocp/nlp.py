@@ -44,7 +44,7 @@ HEARTBEAT_SECONDS = 15.0
 
 class _Heartbeat(ca.Callback):
     """IPOPT's iteration callback: it records the iteration and ``tf`` (for the progress lines
-    of :meth:`watch`) and stops IPOPT (status ``User_Requested_Stop``) at the first iteration
+    of :meth:`state`) and stops IPOPT (status ``User_Requested_Stop``) at the first iteration
     after ``budget`` seconds have passed since ``t0`` (the start of the NLP's construction)."""
 
     def __init__(self, nx: int, ng: int, tf_scale: float, say: Callable[[str], None],
@@ -409,8 +409,7 @@ class Transcription(ABC):
         t0 = time.perf_counter()
         if beat is not None:
             state[0] = beat.state
-        with _ticking(progress, state):
-            res = solver(x0=v0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        res = solver(x0=v0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)  # transcribe's thread ticks
         solve_s = time.perf_counter() - t0
         st = solver.stats()
         status = str(st.get("return_status", "unknown"))
