@@ -401,6 +401,9 @@ class Transcription(ABC):
                               math.inf if time_budget is None else float(time_budget),
                               f"{self.name} collocation", t_build)
             opts["iteration_callback"] = beat
+            if time_budget is not None:  # IPOPT's own clock as well (checked where it can)
+                opts["ipopt.max_wall_time"] = max(
+                    1e-3, float(time_budget) - (time.perf_counter() - t_build))
         solver = ca.nlpsol("ocp", "ipopt", {"x": V, "f": J, "g": g}, opts)
         build_s = time.perf_counter() - t_build
         if progress is not None:
@@ -413,7 +416,7 @@ class Transcription(ABC):
         solve_s = time.perf_counter() - t0
         st = solver.stats()
         status = str(st.get("return_status", "unknown"))
-        if beat is not None and beat.stopped:
+        if beat is not None and (beat.stopped or status == "Maximum_WallTime_Exceeded"):
             raise OCPSolveError(
                 f"{self.name} transcription ({mesh.size - 1} intervals) stopped at its time "
                 f"budget of {beat.budget:.0f} s after {beat.iterations} IPOPT iterations "
