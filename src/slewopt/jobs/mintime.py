@@ -29,7 +29,7 @@ from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.problem import Dynamics, MinTimeOCP
 from slewopt.ocp.result import MinTimeResult
-from slewopt.ocp.solve import TRANSCRIPTIONS, solve_min_time
+from slewopt.ocp.solve import COLLOCATION_BUDGET, TRANSCRIPTIONS, solve_min_time
 from slewopt.problem.load import load_problem
 from slewopt.problem.readout import Readout, readout
 from slewopt.problem.spec import DisplayUnits, LumpedStructure, Problem, RigidBodyProblem
@@ -149,7 +149,8 @@ def tf_digits(tf: float, error: float | None) -> str:
     return f"{tf:.{max(0, min(12, 1 - math.floor(math.log10(error))))}f}"
 
 
-def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float | None, str]:
+def _tf_error(res: MinTimeResult, modal, m, transcription: str, time_budget=None,
+              progress=None) -> tuple[float | None, str]:
     """The estimated error of an uncertified ``res.tf`` and what it rests on.
 
     A bang-bang candidate that reaches the target is a slew, so its ``tf`` bounds the minimum
@@ -171,7 +172,11 @@ def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float |
                      modal.rest_state(m.start + m.angle), m.torque_limit,
                      tf_min=1e-3 * res.tf_rigid)
     try:
-        coarse = TRANSCRIPTIONS[transcription]().transcribe(ocp, half).tf
+        if progress is not None:
+            progress(f"error estimate: the collocation on {half} intervals")
+        coarse = TRANSCRIPTIONS[transcription]().transcribe(
+            ocp, half, progress=progress,
+            time_budget=COLLOCATION_BUDGET if time_budget is None else time_budget).tf
     except RuntimeError as exc:
         return None, f"accuracy unknown: the collocation on {half} intervals failed ({exc})"
     err = abs(col.tf - coarse)
@@ -187,6 +192,7 @@ def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
              robust_models: str | Sequence[float] | None = None,
              starts: int | None = None,
              progress: Callable[[str], None] | None = None,
+             time_budget: float | None = None,
              ) -> MinTime | RateLimitedMinTime | RobustMinTime | RigidMinTime:
     """Solve the minimum-time rest-to-rest slew of the problem (``slewopt mintime``).
 
@@ -230,6 +236,10 @@ def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
         Starting guesses of a rigid-body problem's collocation (default 4; rigid bodies only).
     progress : callable, optional
         Called with a line per stage of the pipeline.
+    time_budget : float, optional
+        Wall seconds the collocation pipeline may run (``--time-budget``; default
+        :data:`~slewopt.ocp.solve.COLLOCATION_BUDGET`), and again the half-mesh collocation
+        that estimates an uncertified collocation answer's error; plain problem.
 
     Returns
     -------
@@ -243,7 +253,8 @@ def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
                  "--model": model != "fe", "--method": method != "auto",
                  "--transcription": transcription != "trapezoidal",
                  "--rate-limit": rate_limit is not None, "--robust": bool(robust),
-                 "--robust-models": robust_models is not None}
+                 "--robust-models": robust_models is not None,
+                 "--time-budget": time_budget is not None}
         for flag, set_ in given.items():
             if set_:
                 raise ValueError(f"{flag}: not for a rigid-body problem ({problem.name}); it "
@@ -275,6 +286,8 @@ def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
         check_rate_limit(prob, rate, rate_limit)
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"--method = {method!r}: must be one of auto, costate, collocation")
+    if time_budget is not None:
+        time_budget = check_positive(time_budget, "--time-budget", "s")
     is_robust = bool(robust) or robust_models is not None
     if is_robust and rate is not None:
         src = "--rate-limit" if rate_limit is not None else "maneuver.torque_rate_limit"
@@ -293,11 +306,12 @@ def min_time(problem: Problem | RigidBodyProblem | str | os.PathLike,
                                 progress=progress)
     res = solve_min_time(modal, m.start, m.angle, m.torque_limit,
                          transcription=TRANSCRIPTIONS[transcription](), mesh=mesh,
-                         progress=progress, method=method)
+                         progress=progress, method=method, time_budget=time_budget)
     tf_shaped = TorqueShapedProfile(m.angle, m.torque_limit, prob.structure.total_inertia,
                                     m.alpha).tf
     d = res.summary()
-    err, basis = (None, None) if res.certified else _tf_error(res, modal, m, transcription)
+    err, basis = ((None, None) if res.certified else
+                  _tf_error(res, modal, m, transcription, time_budget, progress))
     d.update(problem=prob.name, tf_torque_shaped=tf_shaped, alpha=m.alpha, modes=modes,
              rate_limit=None, tf_error_estimate=err, tf_error_basis=basis,
              units={"tf": "s", "tf_rigid": "s", "tf_torque_shaped": "s", "switch_times": "s",

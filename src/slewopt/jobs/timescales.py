@@ -1,7 +1,7 @@
 """The time scales of a minimum-time slew: the rigid time against the modeled frequencies.
 
 The minimum-time solvers resolve every modeled mode over the whole slew (the switching function
-on a grid finer than the fastest period, the certificate's controllability test on ``(A, B)``):
+on a grid finer than the fastest period, the costate search's Newton steps on all modes at once):
 their work and their conditioning follow the dimensionless products ``omega t_rigid`` of the
 fastest and of the slowest flexible mode. Far outside the range where they are reliable they
 grind for minutes or fail with a misleading message (a near-rigid soft mode is no infeasibility),
@@ -19,11 +19,12 @@ from slewopt.model.modal import ModalModel
 
 __all__ = ["MAX_FAST_RATIO", "MIN_SLOW_RATIO", "TimeScales", "time_scales"]
 
-MAX_FAST_RATIO = 1e5
+MAX_FAST_RATIO = 2e5
 """Largest ``omega_max t_rigid`` (fastest modeled mode [rad/s] times the rigid bang-bang time
-[s]) the minimum-time jobs solve: about 16000 periods of that mode per slew. The two-mass
-benchmark certifies in 0.1 s at 4e3, takes 7 s and is not certified at 4e4, grinds 71 s at 4e5;
-the paper's structure at 10 modes is at 1.1e4."""
+[s]) the minimum-time jobs solve: about 32000 periods of that mode per slew. The paper's
+structure is at 1.1e4 with 10 exact modes, 4.5e4 with 20, 1.05e5 with 30 and 1.9e5 with 40
+(all certified, `bench/mintime_modes.py`); the two-mass benchmark certifies at 4e4 (0.3 s CPU)
+and 2e5 (1.1 s) but its costate search does not converge at 4e5 (a 1e10 N/m spring)."""
 
 MIN_SLOW_RATIO = 1e-3
 """Smallest ``omega_min t_rigid`` (slowest flexible mode [rad/s] times the rigid time [s]) the
@@ -71,8 +72,9 @@ class TimeScales:
             return (f"{modes_flag} {n}: the time scales are {self.fast:.2g} apart, at most "
                     f"{MAX_FAST_RATIO:.0e} (the highest modeled mode, {w / (2 * math.pi):.4g} Hz, "
                     f"makes {w * tr / (2 * math.pi):.3g} oscillations during the rigid slew time "
-                    f"{tr:.4g} s): resolving it would grind for minutes and its certificate is "
-                    f"ill-conditioned; try fewer modes ({fewer})"
+                    f"{tr:.4g} s): the costate search is not reliable this far (it stops "
+                    f"converging near 4e5 on the two-mass problem) and a collocation cannot "
+                    f"resolve the mode; try fewer modes ({fewer})"
                     + (", or --model exact for a beam model" if model_hint else ""))
         if self.slow < MIN_SLOW_RATIO:
             w = self.omega[0]

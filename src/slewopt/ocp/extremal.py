@@ -39,7 +39,14 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import ThreadpoolController
 
-from slewopt.ocp.bangbang import BangBang, arc_maps, as_system, final_state, terminal_error
+from slewopt.ocp.bangbang import (
+    BangBang,
+    arc_maps,
+    as_system,
+    final_state,
+    state_weights,
+    terminal_error,
+)
 from slewopt.ocp.modalflow import ModalFlow
 
 __all__ = [
@@ -49,6 +56,7 @@ __all__ = [
     "extremal_min_time",
     "grid_points",
     "one_blas_thread",
+    "polish_switch_times",
     "single_threaded",
     "switching_function",
     "switching_zeros",
@@ -155,10 +163,10 @@ def _cubic_eval(c, x):
 
 def _cubic_root(c, lo, hi):
     """A root of the cubic ``c`` (columns a0..a3) in each bracket ``[lo, hi]`` where it is
-    monotone (vectorized: 20 halvings, then Newton kept inside the bracket: 1e-13 of the
-    spacing, before the polish on the exact sigma)."""
+    monotone (vectorized: 12 halvings, to 2.4e-4 of the spacing, then Newton kept inside the
+    bracket: 1e-13 of the spacing, before the polish on the exact sigma)."""
     flo = _cubic_eval(c, lo)
-    for _ in range(20):
+    for _ in range(12):
         mid = 0.5 * (lo + hi)
         fm = _cubic_eval(c, mid)
         left = flo * fm <= 0
@@ -174,16 +182,18 @@ def _cubic_root(c, lo, hi):
     return x
 
 
-def _hermite_roots(t, s, ds):
+def _hermite_roots(t, s, ds, scale=0.0):
     """Roots in ``[t_0, t_m)`` of the cubic Hermite interpolant of ``(s, ds)`` on the grid.
 
     Each interval's cubic is split at its interior extrema into monotone pieces, so a pair of
     zeros closer than the spacing (sigma dipping through zero between two samples) is found.
     Only intervals whose cubic can come near zero are examined: on ``[0, 1]`` it stays within
-    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``.
+    ``|a1| + |a2| + |a3| <= 5 |s1 - s0| + 4 |d0| + 2 |d1|`` of ``s0``. Extrema within
+    ``1e-3 max(max|s|, scale)`` of zero are returned for a check on the exact sigma (``scale``:
+    a bound of the oscillating part of sigma when the grid covers only a window of it).
     """
     h = t[1] - t[0]
-    tol = 1e-3 * float(np.max(np.abs(s)))
+    tol = 1e-3 * max(float(np.max(np.abs(s))), scale)
     s0, s1, d0, d1 = s[:-1], s[1:], h * ds[:-1], h * ds[1:]
     reach = 5 * np.abs(s1 - s0) + 4 * np.abs(d0) + 2 * np.abs(d1) + tol
     sub = np.flatnonzero(np.abs(s0) <= reach)
@@ -270,9 +280,10 @@ def switching_zeros(A: ArrayLike, B: ArrayLike, lam_f: ArrayLike, tf: float,
                             ModalFlow.of(A, b))
 
 
-def _polish_modal(flow, A, lam, tf, h, raw, near):
+def _polish_modal(flow, A, lam, tf, h, raw, near, t0=0.0):
     """Newton on the exact sigma of a modal plant (closed form, no Taylor series): the
-    extrema near zero first (two more root guesses where one crosses), then every root."""
+    extrema near zero first (two more root guesses where one crosses), then every root
+    (``t0 + h k``: the grid the guesses come from)."""
     l1 = A.T @ lam
     l2 = A.T @ l1
 
@@ -281,14 +292,16 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
         return V @ lam, -(V @ l1), V @ l2
 
     if near.size:
-        s_grid = sig(tf - h * np.rint((tf - near) / h))[0]  # at the nearest grid point
-        x = near
-        for _ in range(8):  # Newton on sigma' = 0
-            _, d1, d2 = sig(x)
+        s_grid = sig(t0 + h * np.rint((near - t0) / h))[0]  # at the nearest grid point
+        x = near.copy()
+        act = np.arange(x.size)
+        for _ in range(8):  # Newton on sigma' = 0 (converged points leave the active set)
+            _, d1, d2 = sig(x[act])
             with np.errstate(divide="ignore", invalid="ignore"):
                 de = np.clip(np.where(d2 != 0, d1 / d2, 0.0), -h, h)
-            x = x - de
-            if not np.any(np.abs(de) > 2e-14 * tf):
+            x[act] -= de
+            act = act[np.abs(de) > 2e-14 * tf]
+            if not act.size:
                 break
         f, _, d2 = sig(x)
         cross = (f * s_grid < 0) & (f * d2 < 0)  # the extremum is across zero from the grid
@@ -296,27 +309,68 @@ def _polish_modal(flow, A, lam, tf, h, raw, near):
             half = np.sqrt(np.where(cross, -2 * f / d2, 0.0))
         raw = np.sort(np.concatenate([raw, (x - half)[cross], (x + half)[cross]]))
         raw = raw[(raw > 0) & (raw < tf)]
-    z = raw
+    z = raw.copy()
     done = 2e-14 * tf  # a switch-time error far below the costate search's floor
-    for _ in range(8):
-        f, d1, _ = sig(z)
+    act = np.arange(z.size)
+    for _ in range(8):  # a root whose step fell below the floor leaves the active set
+        f, d1, _ = sig(z[act])
         with np.errstate(divide="ignore", invalid="ignore"):
             de = np.clip(np.where(d1 != 0, f / d1, 0.0), -h, h)
-        z = z - de
-        if not np.any(np.abs(de) > done):
-            break  # quadratic convergence: the last step is far below the floor
+        z[act] -= de
+        act = act[np.abs(de) > done]  # quadratic convergence: its next step is far smaller
+        if not act.size:
+            break
     return z, sig(z)[1]
+
+
+def _modal_grid(flow, A, lam, tau0, h, m):
+    """``sigma`` and ``sigma'`` of a modal plant at ``tau = tau0 + h j``, ``j = 0..m``
+    (``tau = tf - t``), as ``W[a] . G[i]`` with ``j = a q + i`` (see :func:`_sigma_grid`);
+    returned in ascending ``t``."""
+    q = max(1, math.isqrt(m + 1))
+    na = -(-(m + 1) // q)
+    G = flow.impulse(h * np.arange(q))
+    W = flow.adjoint(lam, tau0 + (q * h) * np.arange(na))
+    sig = (W @ G.T).reshape(-1)[: m + 1]
+    dsig = -(W @ (G @ A.T).T).reshape(-1)[: m + 1]
+    return sig[::-1].copy(), dsig[::-1].copy()
+
+
+def _switching_zeros_modal(A, lam, tf, m, flow):
+    """:func:`switching_zeros` of a modal plant: only on the window where sigma can vanish.
+
+    Outside :meth:`~slewopt.ocp.modalflow.ModalFlow.zero_window` the rigid line of sigma
+    exceeds the sum of the flexible modes' amplitudes, so sigma has no zero there (a proof,
+    not a sample); the window is sampled with the spacing ``tf / m`` of the full grid.
+    """
+    h = tf / m
+    s0 = float(flow.impulse([tf])[0] @ lam)  # sigma(0)
+    win = flow.zero_window(lam, tf)
+    if win is None:
+        return (-int(np.sign(s0)) or 1), np.empty(0), np.empty(0)
+    lo, hi = max(win[0] - 2 * h, 0.0), min(win[1] + 2 * h, tf)
+    if lo == 0.0 and hi == tf:
+        mw, scale = m, 0.0
+    else:
+        mw, scale = max(8, math.ceil((hi - lo) / h)), float(np.sum(flow.sigma_envelope(lam)[2]))
+    hw = (hi - lo) / mw
+    s, ds = _modal_grid(flow, A, lam, tf - hi, hw, mw)
+    t = lo + hw * np.arange(mw + 1)
+    raw, near = _hermite_roots(t, s, ds, scale)
+    raw = raw[(raw > 0) & (raw < tf)]
+    near = near[(near > 0) & (near < tf)]
+    z, slopes = _polish_modal(flow, A, lam, tf, hw, raw, near, lo)
+    return _first_sign(np.r_[0.0, t], np.r_[s0, s], tf, z, slopes)
 
 
 def _switching_zeros(A, b, lam, tf, m, flow):
     """:func:`switching_zeros` with the plant checked and its modal flow (or ``None``) given."""
+    if flow is not None:
+        return _switching_zeros_modal(A, lam, tf, m, flow)
     t, s, ds, W, G, q, h = _sigma_grid(A, b, lam, tf, m, flow)
     raw, near = _hermite_roots(t, s, ds)
     raw = raw[(raw > 0) & (raw < tf)]
     near = near[(near > 0) & (near < tf)]
-    if flow is not None:
-        z, slopes = _polish_modal(flow, A, lam, tf, h, raw, near)
-        return _first_sign(t, s, tf, z, slopes)
     krylov_terms = 26
     if near.size:  # exact extremum of sigma there: two more root guesses where it crosses
         c, e, tj = _taylor(A, W, G, q, h, tf, m, near, krylov_terms)
@@ -396,16 +450,23 @@ def costate_from_switches(A: ArrayLike, B: ArrayLike, xf: ArrayLike,
     return lam, int(np.linalg.matrix_rank(M)), float(np.linalg.norm(M @ lam - rhs))
 
 
-def _row_scale(A, b, tf, u_max, m) -> NDArray[np.float64]:
+def _row_scale(A, b, tf, u_max, m, flow=None) -> NDArray[np.float64]:
     """``1 / (2 u_max tf max_t |expm(A (tf - t)) b|)`` per state: a terminal residual of a state
-    then reads as the relative switch-time error that would cause it."""
+    then reads as the relative switch-time error that would cause it (the maximum over every
+    eighth point of the grid of ``m`` intervals; in closed form for a modal plant)."""
     h = tf / m
-    Eh = scipy.linalg.expm(A * (h * 8))
-    v = b.copy()
-    vmax = np.abs(v)
-    for _ in range(m // 8 + 1):
-        v = Eh @ v
-        vmax = np.maximum(vmax, np.abs(v))
+    if flow is not None:
+        vmax = np.abs(b)
+        taus = (8 * h) * np.arange(1, m // 8 + 2)
+        for chunk in np.array_split(taus, max(1, taus.size // 8192)):
+            vmax = np.maximum(vmax, np.max(np.abs(flow.impulse(chunk)), axis=0))
+    else:
+        Eh = scipy.linalg.expm(A * (h * 8))
+        v = b.copy()
+        vmax = np.abs(v)
+        for _ in range(m // 8 + 1):
+            v = Eh @ v
+            vmax = np.maximum(vmax, np.abs(v))
     big = np.max(vmax)
     vmax = np.where(vmax > 1e-14 * big, vmax, big)
     return 1.0 / (2 * u_max * tf * vmax)
@@ -642,8 +703,8 @@ def extremal_min_time(
     say = progress or (lambda _msg: None)
     tf = float(tf_guess)
     m = grid_points(A, tf, per_period)
-    R = _row_scale(A, b, tf, u_max, m)
     flow = ModalFlow.of(A, b)  # a modal plant's arcs in closed form (else one expm per arc)
+    R = _row_scale(A, b, tf, u_max, m, flow)
     lam = np.asarray(lam_guess, float)
     history = []
     inner = evaluations = 0
@@ -691,3 +752,61 @@ def extremal_min_time(
             f"evaluations{' (the limit)' if evaluations >= max_evaluations else ''} "
             f"({bang.n_switches} switches at tf = {bang.tf:.12g} s)")
     return bang, lam, info
+
+
+def polish_switch_times(A: ArrayLike, B: ArrayLike, x0: ArrayLike, xf: ArrayLike,
+                        bang: BangBang, *, max_iter: int = 4,
+                        tol: float = 1e-13) -> tuple[BangBang, float, float, int]:
+    """Gauss-Newton on ``(t_1, ..., t_N, tf)`` for ``x(tf) = x_f`` from an extremal's switches,
+    in closed form for a modal plant (:class:`~slewopt.ocp.modalflow.ModalFlow`).
+
+    The costate search stops at its round-off floor, a scaled residual near 1e-10 that near-
+    degenerate switch pairs amplify to a terminal error of ~1e-8 of the slew at 30 modes; with
+    the switch structure known the terminal map is smooth and these steps (minimum norm:
+    ``N + 1`` unknowns for ``n`` equations, ``dx/dt_i = -(u_i - u_(i-1)) expm(A (tf - t_i)) b``,
+    ``dx/dtf = A x(tf) + b u(tf)``, rows weighted by :func:`~slewopt.ocp.bangbang.state_weights`)
+    bring it to round-off, moving the switches by about 1e-10 s. A step that would reorder the
+    switches or does not reduce the error is not taken.
+
+    Returns
+    -------
+    bang : BangBang
+        The polished control (``bang`` itself when the plant is not modal).
+    before, after : float
+        :func:`~slewopt.ocp.bangbang.terminal_error` before and after.
+    steps : int
+        Gauss-Newton steps taken.
+    """
+    A, b = as_system(A, B)
+    x0 = np.asarray(x0, float)
+    xf = np.asarray(xf, float)
+    flow = ModalFlow.of(A, b)
+    if flow is None:
+        return bang, math.nan, math.nan, 0
+    w = state_weights(x0, xf, bang.tf)
+
+    def residual(bb: BangBang):
+        x_tf, _, _, V = flow.bang_bang(x0, bb)
+        return x_tf, V, w * (x_tf - xf)
+
+    x_tf, V, r = residual(bang)
+    before = err = float(np.linalg.norm(r))
+    steps = 0
+    for _ in range(max_iter):
+        if err <= tol or bang.n_switches == 0:
+            break
+        u = bang.arc_values
+        J = np.column_stack([-(np.diff(u)[:, None] * V).T, A @ x_tf + b * u[-1]])
+        step = np.linalg.lstsq(w[:, None] * J, -r, rcond=1e-12)[0]
+        times = np.asarray(bang.switch_times) + step[:-1]
+        tf = bang.tf + step[-1]
+        if not (times[0] > 0 and times[-1] < tf and np.all(np.diff(times) > 0)):
+            break
+        cand = bang.with_times(times, tf)
+        x_c, V_c, r_c = residual(cand)
+        e_c = float(np.linalg.norm(r_c))
+        if not e_c < err:
+            break
+        bang, x_tf, V, r, err = cand, x_c, V_c, r_c, e_c
+        steps += 1
+    return bang, before, err, steps

@@ -25,6 +25,7 @@ are reported uncertified (their accuracy is the transcription's).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -41,16 +42,18 @@ from slewopt.ocp.extremal import (
     costate_from_switches,
     extremal_min_time,
     one_blas_thread,
+    polish_switch_times,
     single_threaded,
 )
 from slewopt.ocp.gridlp import lp_min_time
-from slewopt.ocp.nlp import Transcription
+from slewopt.ocp.nlp import HEARTBEAT_SECONDS, Transcription
 from slewopt.ocp.problem import Dynamics, MinTimeOCP, OCPSolveError
 from slewopt.ocp.result import MinTimeResult
 from slewopt.ocp.switching import SwitchRefinementError, refine_switch_times
 from slewopt.progress import bar
 
-__all__ = ["TRANSCRIPTIONS", "modal_continuation", "solve_min_time", "switching_structure"]
+__all__ = ["COLLOCATION_BUDGET", "TRANSCRIPTIONS", "TRIAL_EVALUATIONS", "modal_continuation",
+           "solve_min_time", "switching_structure"]
 
 
 def _zeros(t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
@@ -105,6 +108,17 @@ def _modal_indices(n_modes: int, k: int) -> np.ndarray:
     return np.concatenate([np.arange(k), n_modes + np.arange(k)])
 
 
+COLLOCATION_BUDGET = 300.0
+"""Default wall seconds of the collocation pipeline (:func:`solve_min_time`'s
+``time_budget``): the paper's structure at 10 modes needs well under a minute; at 20 modes a
+400-interval mesh cannot resolve the fastest mode and IPOPT ran for over 25 minutes."""
+
+TRIAL_EVALUATIONS = 800
+"""Evaluations of the extremal control a continuation step of more than one mode may spend
+before the step is halved (a step of one mode gets the full budget of
+:func:`~slewopt.ocp.extremal.extremal_min_time`)."""
+
+
 @single_threaded
 def modal_continuation(
     modal: ModalModel,
@@ -113,17 +127,24 @@ def modal_continuation(
     u_max: float,
     *,
     progress: Callable[[str], None] | None = None,
+    adaptive: bool = False,
 ):
     """Minimum-time extremals of the truncations with 0, 1, ..., all flexible modes of ``modal``.
 
     The rigid body's costate is the closed form (one switch at ``tf / 2``); each truncation
-    starts from the previous one's costate padded with zeros for its new mode and the previous
-    ``tf`` (:func:`~slewopt.ocp.extremal.extremal_min_time`).
+    starts from the previous one's costate padded with zeros for its new modes and the previous
+    ``tf`` (:func:`~slewopt.ocp.extremal.extremal_min_time`). With ``adaptive`` the number of
+    modes added per step doubles after each converged step (1, 2, 4, ...) and halves when a
+    step does not converge within :data:`TRIAL_EVALUATIONS` evaluations (a step of one mode
+    gets the full budget): high modes move ``tf`` by 1e-11 s and barely change the costate,
+    so adding them in groups costs fewer Newton steps in all. Each step's progress line shows
+    its time.
 
     Returns
     -------
     list of (BangBang, ndarray, ExtremalInfo or None)
-        One entry per truncation, rigid body first (its info is ``None``).
+        One entry per truncation solved, rigid body first (its info is ``None``): every
+        truncation unless ``adaptive``.
 
     Raises
     ------
@@ -141,20 +162,44 @@ def modal_continuation(
     lam, _, _ = costate_from_switches(A_all[np.ix_(idx, idx)], b_all[idx], xf_all[idx], bang)
     out = [(bang, lam, None)]
     steps = bar(progress, k_all - 1, "modes continuation", unit="mode")
-    for k in range(2, k_all + 1):
+    k_done, step = 1, 1
+    while k_done < k_all:
+        k = min(k_done + step, k_all)
         idx = _modal_indices(k_all, k)
         A, b, x0, xf = A_all[np.ix_(idx, idx)], b_all[idx], x0_all[idx], xf_all[idx]
         guess = np.zeros(2 * k)
-        guess[: k - 1], guess[k: 2 * k - 1] = lam[: k - 1], lam[k - 1:]
+        guess[: k_done], guess[k: k + k_done] = lam[: k_done], lam[k_done:]
+        t0 = time.perf_counter()
+        budget = {} if k == k_done + 1 else {"max_evaluations": TRIAL_EVALUATIONS}
+        heard = [t0]
+
+        def heartbeat(msg: str, k=k, t0=t0, heard=heard) -> None:
+            now = time.perf_counter()  # the search's own lines, at most one per 15 s
+            if now - heard[0] >= HEARTBEAT_SECONDS:
+                heard[0] = now
+                say(f"costate continuation to {k - 1} flexible modes, "
+                    f"{now - t0:.0f} s: {msg}")
+
         try:
-            bang, lam, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf)
+            bang_k, lam_k, info = extremal_min_time(A, b, x0, xf, u_max, guess, bang.tf,
+                                                    progress=heartbeat, **budget)
         except CostateShootingError as exc:
+            if budget:
+                step = max(1, (k - k_done) // 2)
+                say(f"costate continuation: {k_done - 1} to {k - 1} flexible modes did not "
+                    f"converge in {time.perf_counter() - t0:.2f} s; adding {step} at a time")
+                continue
             steps.close()
             raise CostateShootingError(f"{k - 1} flexible modes: {exc}") from None
-        steps.update()
+        bang, lam = bang_k, lam_k
+        steps.update(k - k_done)
         say(f"costate continuation: {k - 1} flexible modes, tf = {bang.tf:.12f} s, "
-            f"{bang.n_switches} switches ({info.inner_iterations} Newton steps)")
+            f"{bang.n_switches} switches ({info.inner_iterations} Newton steps, "
+            f"{time.perf_counter() - t0:.2f} s)")
         out.append((bang, lam, info))
+        k_done = k
+        if adaptive:
+            step *= 2
     steps.close()
     return out
 
@@ -172,6 +217,7 @@ def solve_min_time(
     tf_max: float = np.inf,
     progress: Callable[[str], None] | None = None,
     method: str = "auto",
+    time_budget: float | None = None,
 ) -> MinTimeResult:
     """Minimum-time rest-to-rest slew of a linear modal plant.
 
@@ -200,6 +246,11 @@ def solve_min_time(
         collocation pipeline if it fails; ``"costate"``: the continuation only;
         ``"collocation"``: the collocation pipeline only (always for rate limits and path
         bounds).
+    time_budget : float, optional
+        Wall seconds the collocation pipeline may spend (default :data:`COLLOCATION_BUDGET`):
+        IPOPT is stopped at the budget and the seeds after it are skipped; the continuation's
+        uncertified answer, when there is one, is returned with the reasons, else the solve
+        fails saying how far it got.
 
     Returns
     -------
@@ -212,17 +263,27 @@ def solve_min_time(
     """
     if method not in ("auto", "costate", "collocation"):
         raise ValueError(f"method = {method!r}: must be 'auto', 'costate' or 'collocation'")
+    budget = COLLOCATION_BUDGET if time_budget is None else float(time_budget)
+    if not budget > 0:
+        raise ValueError(f"time_budget = {time_budget!r}: must be a number of seconds > 0")
     with one_blas_thread():  # small dense matrices: threads only cost here
         t_start = time.perf_counter()
         tried: list[str] = []
         bang_bang = rate_limit is None and not path_bounds
+        candidate = None
         if bang_bang and method != "collocation":
             res = _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
                                  final=method == "costate")
-            if res is not None:
+            if res is not None and (res.certified or method == "costate"):
                 return res
+            candidate = res
+            if progress is not None:
+                progress(f"falling back to collocation (budget {budget:.0f} s)"
+                         + (": the continuation's uncertified answer is kept unless it "
+                            "certifies one" if candidate is not None else ""))
         return _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
-                                  path_bounds, tf_max, progress, t_start, tried)
+                                  path_bounds, tf_max, progress, t_start, tried,
+                                  budget=budget, candidate=candidate)
 
 
 def _tf_rigid(modal: ModalModel, angle: float, u_max: float) -> float:
@@ -232,7 +293,8 @@ def _tf_rigid(modal: ModalModel, angle: float, u_max: float) -> float:
 
 def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried, *, final):
     """The costate continuation and its certificate; ``None`` (with ``tried`` filled) when it
-    fails and a fallback may follow (``final`` returns the failure instead)."""
+    fails and a fallback may follow (``final`` raises instead); an uncertified result when it
+    found an extremal the certificate refuses (``tried`` says why)."""
     say = progress or (lambda _msg: None)
     x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
     A, B = np.asarray(modal.A), np.asarray(modal.B[:, 0])
@@ -243,7 +305,7 @@ def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
                   collocation=None, options=options)
     say(f"costate continuation: rigid body to {modal.n_modes - 1} flexible modes")
     try:
-        steps = modal_continuation(modal, start, angle, u_max, progress=say)
+        steps = modal_continuation(modal, start, angle, u_max, progress=say, adaptive=True)
     except (CostateShootingError, ValueError, np.linalg.LinAlgError) as exc:
         tried.append(f"costate continuation: {exc}")
         if not final:
@@ -253,21 +315,39 @@ def _solve_costate(modal, start, angle, u_max, tf_max, progress, t_start, tried,
     if bang.tf > tf_max:
         tried.append(f"costate continuation: tf = {bang.tf:.9g} s > tf_max = {tf_max:.9g} s")
         return None
+    t0 = time.perf_counter()
+    polished, before, after, n_gn = polish_switch_times(A, B, x0, xf, bang)
+    if n_gn:
+        say(f"polishing the switch times: terminal error {before:.1e} -> {after:.1e} "
+            f"({n_gn} Gauss-Newton steps, tf moved {polished.tf - bang.tf:+.1e} s, "
+            f"{time.perf_counter() - t0:.2f} s)")
+        bang = polished
     say(f"certifying: tf = {bang.tf:.12f} s, {bang.n_switches} switches")
+    t0 = time.perf_counter()
     cert = certify(A, B, x0, xf, bang, costate=lam, lower_bound=tf_rigid)
+    say(f"certificate: {'certified' if cert.certified else 'NOT certified'} "
+        f"({time.perf_counter() - t0:.2f} s)")
     if not cert.certified:
         tried.append(f"costate continuation: not certified ({'; '.join(cert.reasons)})")
-        if not final:
-            return None
     return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info, certificate=cert,
                                         seed="costate continuation", tried=tuple(tried),
                                         seconds=time.perf_counter() - t_start)
 
 
+def _kept(candidate: MinTimeResult, tried, t_start) -> MinTimeResult:
+    """The continuation's uncertified answer, with everything tried after it."""
+    return dataclasses.replace(candidate, tried=tuple(tried),
+                               solve_seconds=time.perf_counter() - t_start)
+
+
 def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_limit,
-                       path_bounds, tf_max, progress, t_start, tried):
-    """The collocation pipeline (steps 1-3 of the module's description)."""
+                       path_bounds, tf_max, progress, t_start, tried, *, budget=math.inf,
+                       candidate=None):
+    """The collocation pipeline (steps 1-3 of the module's description), within ``budget``
+    wall seconds from its start; ``candidate`` (the continuation's uncertified answer) is
+    returned when it certifies nothing."""
     say = progress or (lambda _msg: None)
+    t_fallback = time.perf_counter()
     transcription = transcription or Trapezoidal()
     x0, xf = modal.rest_state(start), modal.rest_state(start + angle)
     A, B = np.asarray(modal.A), np.asarray(modal.B[:, 0])
@@ -276,11 +356,26 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
     ocp = MinTimeOCP(Dynamics.from_model(modal), x0, xf, u_max, tf_min=1e-3 * tf_rigid,
                      tf_max=tf_max, rate_limit=rate_limit, path_bounds=path_bounds or {})
     n_int = mesh or _default_mesh(modal, tf_rigid)
+    periods = float(modal.omega[-1]) * tf_rigid / (2 * np.pi) if modal.n_modes > 1 else 0.0
+    coarse = (f" (the fastest mode makes {periods:.0f} periods in the slew, "
+              f"{n_int / periods:.2g} intervals per period: not resolved, the collocation is "
+              f"only a seed)" if periods > n_int else "")
     say(f"collocation: {type(transcription).__name__}, {n_int} intervals, "
-        f"{modal.n_modes - 1} flexible modes")
+        f"{modal.n_modes - 1} flexible modes{coarse}, IPOPT budget {budget:.0f} s")
     try:
-        col = transcription.transcribe(ocp, n_int)
+        col = transcription.transcribe(ocp, n_int, progress=progress, time_budget=budget)
     except OCPSolveError as exc:
+        if exc.status == "Time_Budget_Exceeded":
+            tried.append(f"collocation: {exc}{coarse}")
+            if candidate is not None:
+                say("collocation stopped at its budget: returning the continuation's "
+                    "uncertified answer")
+                return _kept(candidate, tried, t_start)
+            raise OCPSolveError(f"{exc}{coarse}; try fewer modes or --method costate",
+                                status=exc.status) from None
+        if candidate is not None:
+            tried.append(f"collocation: {exc}")
+            return _kept(candidate, tried, t_start)
         if rate_limit is not None or path_bounds or math.isfinite(tf_max):
             raise
         # Free tf and |u| <= u_max only: a stable plant (modes undamped or damped) reaches
@@ -318,6 +413,13 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
         candidates.append((f"fixed-grid LP ({steps} steps)", lambda s=steps: lp_seed(s)))
     best = None
     for label, make in candidates:
+        spent = time.perf_counter() - t_fallback
+        if spent > budget:
+            tried.append(f"{label}: not tried (the collocation pipeline's budget of "
+                         f"{budget:.0f} s was spent, {spent:.0f} s)")
+            say(f"{label}: skipped, the budget of {budget:.0f} s is spent")
+            continue
+        say(f"seed: {label} ({spent:.0f} s of the {budget:.0f} s budget)")
         try:
             first, times, tf0 = make()
         except Exception as exc:  # a seed that cannot be formed is just skipped
@@ -339,6 +441,8 @@ def _solve_collocation(modal, start, angle, u_max, transcription, mesh, rate_lim
         tried.append(f"{label}: not certified ({'; '.join(cert.reasons)})")
         if best is None:
             best = (bang, info, cert, label)
+    if candidate is not None:
+        return _kept(candidate, tried, t_start)
     if best is not None:
         bang, info, cert, label = best
         return MinTimeResult.from_bang_bang(**common, bang=bang, refinement=info,
