@@ -66,19 +66,28 @@ def run(args) -> int:
         raise ValueError(f"--pivot {args.pivot}: needs a spec with two axes or more "
                          f"(it has {len(spec.axes)})")
     store = Store(args.out, spec)
-    tasks = spec.tasks(args.max_tasks)
     done_before = store.done_keys()
-    todo = [t for t in tasks if t.key not in done_before]
-    counts = {"ok": 0, "uncertified": 0, "failed": 0}
+    n_tasks = spec.n_tasks if args.max_tasks is None else min(args.max_tasks, spec.n_tasks)
+    counts = {"ok": 0, "uncertified": 0, "failed": 0, "skipped": 0}
     t0 = time.perf_counter()
 
     def log(msg: str) -> None:
         tqdm.write(f"[sweep] {msg}", file=sys.stderr)
 
-    log(f"{len(tasks)} tasks ({spec.n_tasks} in the spec), {len(tasks) - len(todo)} found "
-        f"complete in {args.out}, {len(todo)} to run on {args.backend}")
-    with tqdm(total=len(tasks), initial=len(tasks) - len(todo), file=sys.stderr, unit="task",
-              desc="sweep", dynamic_ncols=True) as bar:
+    for _, why in store.rejected:
+        log(why)
+    log(f"{n_tasks} tasks ({spec.n_tasks} in the spec), {len(done_before)} found complete "
+        f"in {args.out}; the others run on {args.backend}")
+    with tqdm(total=n_tasks, file=sys.stderr, unit="task", desc="sweep",
+              dynamic_ncols=True) as bar:
+        def todo():
+            for task in spec.iter_tasks(args.max_tasks):  # made one at a time
+                if task.key in done_before:
+                    counts["skipped"] += 1
+                    bar.update(1)
+                else:
+                    yield task
+
         def on_result(rec: dict) -> None:
             store.write(rec)
             counts[rec["status"]] += 1
@@ -86,14 +95,14 @@ def run(args) -> int:
                 log(f"task {rec['task']} failed: {rec['reason']}")
             bar.update(1)
 
-        run_tasks(todo, on_result, backend=args.backend, workers=args.workers,
+        run_tasks(todo(), on_result, backend=args.backend, workers=args.workers,
                   scheduler=args.scheduler, log=log)
     seconds = time.perf_counter() - t0
     frame = store.write_table()
-    d = {"spec": str(args.spec), "out": str(args.out), "job": spec.job, "tasks": len(tasks),
+    d = {"spec": str(args.spec), "out": str(args.out), "job": spec.job, "tasks": n_tasks,
          "spec_tasks": spec.n_tasks, "done": counts["ok"] + counts["uncertified"],
          "uncertified": counts["uncertified"], "failed": counts["failed"],
-         "skipped": len(tasks) - len(todo), "seconds": seconds, "rows": len(frame),
+         "skipped": counts["skipped"], "seconds": seconds, "rows": len(frame),
          "table": str(store.table_path), "parts": str(store.parts)}
     if store.histories is not None:
         d["histories"] = str(store.histories)
@@ -103,6 +112,8 @@ def run(args) -> int:
     if args.plot:
         plot_sweep(spec, frame, args.plot)
         d["plot"] = args.plot
+    if store.rejected:
+        d["rejected"] = [str(p) for p, _ in store.rejected]
     if args.json:
         print(dumps(d))
         return 0

@@ -137,7 +137,7 @@ from slewopt.problem.units import (
 )
 from slewopt.problem.units import unit_factor as _unit_factor
 
-__all__ = ["load_problem", "parse_problem"]
+__all__ = ["load_problem", "parse_problem", "read_text_file"]
 
 KINDS = ("hub-beams", "lumped")
 COORDINATES = ("translation", "rotation")
@@ -644,21 +644,7 @@ def load_problem(path: str | Path) -> Problem:
         (a leading byte-order mark is accepted), not valid TOML, or any field is invalid.
     """
     path = Path(path)
-    try:
-        if not path.is_file():
-            what = "no such problem file" if not path.exists() else "not a regular file"
-            raise ProblemError("", None, what, path)
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ProblemError("", None, f"cannot read problem file: {exc.strerror}", path) from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ProblemError("", None, f"larger than {MAX_FILE_BYTES // 1024} KiB; a problem file "
-                           "is a short text file", path)
-    try:
-        text = raw.decode("utf-8-sig")  # a byte-order mark, as some editors write, is dropped
-    except UnicodeDecodeError as exc:
-        raise ProblemError("", None, f"not a UTF-8 text file (byte {exc.start})", path) from None
+    text = read_text_file(path, "problem file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -667,3 +653,46 @@ def load_problem(path: str | Path) -> Problem:
         raise ProblemError("", None, "TOML nested too deeply (arrays or tables inside each "
                            "other); a problem file nests at most a matrix", path) from None
     return parse_problem(data, path)
+
+
+def read_text_file(path: str | Path, what: str = "problem file",
+                   max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The text of a short UTF-8 file (a problem file, a sweep spec), checked before it is read.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the messages (``"problem file"``, ``"sweep spec"``).
+    max_bytes : int
+        Largest size accepted.
+
+    Returns
+    -------
+    str
+        The text (a leading UTF-8 byte-order mark dropped).
+
+    Raises
+    ------
+    ProblemError
+        If the file is missing, not a regular file (a FIFO or a device such as /dev/zero would
+        block or never end), larger than ``max_bytes`` or not UTF-8; the message names it.
+    """
+    path = Path(path)
+    try:
+        if not path.is_file():
+            why = f"no such {what}" if not path.exists() else (
+                f"not a regular file (a {what} is a short text file)")
+            raise ProblemError("", None, why, path)
+        with path.open("rb") as fh:
+            raw = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ProblemError("", None, f"cannot read {what}: {exc.strerror}", path) from None
+    if len(raw) > max_bytes:
+        raise ProblemError("", None, f"larger than {max_bytes // 1024} KiB; a {what} "
+                           "is a short text file", path)
+    try:
+        return raw.decode("utf-8-sig")  # a byte-order mark, as some editors write, is dropped
+    except UnicodeDecodeError as exc:
+        raise ProblemError("", None, f"not a UTF-8 text file (byte {exc.start})", path) from None

@@ -9,15 +9,22 @@ A task never raises: a failure (an invalid grid point, a solver or simulation er
 exception, with the file and line it came from) comes back as a ``"failed"`` record with its
 reason. A worker that dies takes its task with it: on a local
 pool the pool breaks and the run stops (what finished is kept; rerun to resume); on Dask the
-scheduler retries the task on another worker a few times, then it is recorded as failed.
+scheduler retries the task on another worker a few times, then it is recorded as failed. A
+driver that dies takes its workers with it (each pool worker watches the driver; a Dask
+LocalCluster's workers are watched by their nannies in the driver's process).
+
+Tasks are taken from the iterable a few at a time (about two per worker ahead of the running
+ones), so a sweep of many tasks starts at once and holds only the tasks in flight.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -116,15 +123,17 @@ def run_tasks(tasks: Iterable[Task], on_result: Callable[[Record], None], *,
     log : callable, optional
         Receives one-line messages (the Dask dashboard address).
     """
-    tasks = list(tasks)
     if backend not in BACKENDS:
         raise ValueError(f"--backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
     if workers is not None and workers < 1:
         raise ValueError(f"--workers = {workers}: must be >= 1")
     if scheduler is not None and backend != "dask":
         raise ValueError("--scheduler: only with --backend dask")
-    if not tasks:
+    tasks = iter(tasks)  # made one at a time, a few ahead of the workers
+    first = next(tasks, None)
+    if first is None:
         return
+    tasks = itertools.chain([first], tasks)
     if backend == "serial":
         for task in tasks:
             on_result(run_task(task))
@@ -134,25 +143,52 @@ def run_tasks(tasks: Iterable[Task], on_result: Callable[[Record], None], *,
         _run_dask(tasks, on_result, workers, scheduler, log or (lambda msg: None))
 
 
-def _run_pool(tasks: list[Task], on_result: Callable[[Record], None], workers: int) -> None:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+#: How often a pool worker checks that the driver that started it is alive [s].
+WATCH_PERIOD = 0.5
+
+
+def _watch_driver(driver: int) -> None:
+    """A pool worker's initializer: end this worker when the driver process ``driver`` dies
+    (``kill -9`` of the driver leaves its workers waiting on a queue nobody writes to; they
+    would stay as orphans holding their memory)."""
+    def watch() -> None:
+        while True:
+            time.sleep(WATCH_PERIOD)
+            if os.getppid() != driver:  # reparented: the driver is gone
+                os._exit(1)
+
+    threading.Thread(target=watch, name="slewopt-watch-driver", daemon=True).start()
+
+
+def _run_pool(tasks: Iterator[Task], on_result: Callable[[Record], None], workers: int) -> None:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     # the platform's default start method (fork on Linux: the workers inherit the imported
     # library instead of importing it again)
-    with _thread_env(), ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_task, t) for t in tasks]
+    with _thread_env(), ProcessPoolExecutor(max_workers=workers, initializer=_watch_driver,
+                                            initargs=(os.getpid(),)) as pool:
+        pending: set = set()
+
+        def fill() -> None:
+            for task in itertools.islice(tasks, max(0, 2 * workers - len(pending))):
+                pending.add(pool.submit(run_task, task))
+
         try:
-            for fut in as_completed(futures):
-                on_result(fut.result())
+            fill()
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    on_result(fut.result())
+                fill()
         except BrokenProcessPool:
-            for fut in futures:
+            for fut in pending:
                 fut.cancel()
             raise RuntimeError("a worker process died (killed?); every task that finished is "
                                "saved: rerun the same command to compute the rest") from None
 
 
-def _run_dask(tasks: list[Task], on_result: Callable[[Record], None], workers: int | None,
+def _run_dask(tasks: Iterator[Task], on_result: Callable[[Record], None], workers: int | None,
               scheduler: str | None, log: Callable[[str], None]) -> None:
     from distributed import Client, KilledWorker, LocalCluster, as_completed
 
@@ -169,20 +205,28 @@ def _run_dask(tasks: list[Task], on_result: Callable[[Record], None], workers: i
             client = Client(scheduler)
             log(f"Dask cluster at {scheduler}; dashboard {client.dashboard_link}")
     try:
+        window = 2 * max(1, sum(w.get("nthreads", 1) for w in
+                                client.scheduler_info().get("workers", {}).values()))
         by_key = {}
-        futures = []
-        for t in tasks:
-            fut = client.submit(run_task, t, key=f"slewopt-sweep-{t.key}", pure=False)
-            by_key[fut.key] = t
-            futures.append(fut)
-        for fut in as_completed(futures):
+        running = as_completed()
+
+        def fill(n: int) -> None:
+            for t in itertools.islice(tasks, n):
+                fut = client.submit(run_task, t, key=f"slewopt-sweep-{t.key}", pure=False)
+                by_key[fut.key] = t
+                running.add(fut)
+
+        fill(window)
+        for fut in running:
             try:
                 rec = fut.result()
             except KilledWorker as exc:
                 rec = failed_record(by_key[fut.key], f"KilledWorker: the worker running it "
                                     f"died repeatedly ({exc})")
+            del by_key[fut.key]
             on_result(rec)
             fut.release()
+            fill(1)
     finally:
         client.close()
         if cluster is not None:

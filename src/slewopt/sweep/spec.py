@@ -42,7 +42,7 @@ import itertools
 import json
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,12 +50,13 @@ from typing import Any
 import numpy as np
 
 from slewopt.problem.errors import ProblemError
-from slewopt.problem.load import parse_problem
+from slewopt.problem.load import parse_problem, read_text_file
 from slewopt.problem.units import split_quantity
 from slewopt.sweep.errors import SweepSpecError
 from slewopt.sweep.jobs import JOBS, check_options
 
-__all__ = ["DEFAULT_CHUNK", "FORMAT", "HISTORY_JOBS", "Axis", "Draws", "SweepSpec",
+__all__ = ["DEFAULT_CHUNK", "FORMAT", "HISTORY_JOBS", "MAX_AXIS_VALUES", "MAX_CHUNK",
+           "MAX_TASKS", "Axis", "Draws", "SweepSpec",
            "SweepSpecError", "Task", "canonical_hash", "load_sweep", "parse_sweep"]
 
 #: Version of the task-key recipe; bump when a job's meaning changes.
@@ -68,6 +69,12 @@ _TOP = ("problem", "job", "description", "histories", "options", "axes", "draws"
 HISTORY_JOBS = ("mintime", "simulate", "validate")
 _DRAWS = ("count", "seed", "chunk")
 _FORMS = ("linspace", "logspace")
+#: Most values one axis may have (each is checked by the problem loader when the spec is read).
+MAX_AXIS_VALUES = 10_000
+#: Most tasks one sweep may have: the folder holds one part per task.
+MAX_TASKS = 1_000_000
+#: Most draws one validation task flies (one batch in memory, as ``slewopt validate``).
+MAX_CHUNK = 10_000
 
 
 def canonical_hash(obj: Any) -> str:
@@ -205,28 +212,53 @@ class SweepSpec:
         per = 1 if self.draws is None else math.ceil(self.draws.count / self.draws.chunk)
         return self.n_points * per
 
-    def tasks(self, limit: int | None = None) -> list[Task]:
-        """The tasks in order (at most ``limit``)."""
-        out: list[Task] = []
-        chunks: list[tuple[int, int, int] | None] = [None]
+    @property
+    def _chunks(self) -> int:
+        return 1 if self.draws is None else math.ceil(self.draws.count / self.draws.chunk)
+
+    def task(self, index: int) -> Task:
+        """Task ``index`` of the spec's task order (computed alone, without the others)."""
+        if not 0 <= index < self.n_tasks:
+            raise IndexError(f"task {index}: the spec has {self.n_tasks} tasks")
+        point_index, chunk_index = divmod(index, self._chunks)
+        combo = []
+        for axis in reversed(self.axes):  # the first axis varies slowest
+            point_index, i = divmod(point_index, len(axis.values))
+            combo.append(i)
+        return self._make(index, tuple(reversed(combo)), chunk_index)
+
+    def _make(self, index: int, combo: tuple[int, ...], chunk_index: int) -> Task:
+        data = self.problem_data
+        point: dict[str, float] = {}
+        for axis, i in zip(self.axes, combo, strict=True):
+            data = override(data, axis.field, axis.values[i])
+            point[axis.column] = axis.numbers[i]
+        chunk = None
         if self.draws is not None:
             d = self.draws
-            chunks = [(s, min(s + d.chunk, d.count), d.seed) for s in range(0, d.count, d.chunk)]
-        grids = [list(zip(a.values, a.numbers, strict=True)) for a in self.axes]
-        for combo in itertools.product(*grids):
-            data = self.problem_data
-            point: dict[str, float] = {}
-            for axis, (value, number) in zip(self.axes, combo, strict=True):
-                data = override(data, axis.field, value)
-                point[axis.column] = number
-            for chunk in chunks:
-                if limit is not None and len(out) >= limit:
-                    return out
-                key = canonical_hash({"format": FORMAT, "job": self.job, "options": self.options,
-                                      "problem": data, "draws": chunk})
-                out.append(Task(len(out), key, self.job, self.options, data,
-                                str(self.problem_path), point, chunk, self.histories))
-        return out
+            s = chunk_index * d.chunk
+            chunk = (s, min(s + d.chunk, d.count), d.seed)
+        key = canonical_hash({"format": FORMAT, "job": self.job, "options": self.options,
+                              "problem": data, "draws": chunk})
+        return Task(index, key, self.job, self.options, data, str(self.problem_path), point,
+                    chunk, self.histories)
+
+    def iter_tasks(self, limit: int | None = None) -> Iterator[Task]:
+        """The tasks in order (at most ``limit``), each made when it is asked for: a sweep of
+        many tasks starts at once and holds one task at a time."""
+        n = self.n_tasks if limit is None else min(limit, self.n_tasks)
+        index = 0
+        for combo in itertools.product(*(range(len(a.values)) for a in self.axes)):
+            for chunk_index in range(self._chunks):
+                if index >= n:
+                    return
+                yield self._make(index, combo, chunk_index)
+                index += 1
+
+    def tasks(self, limit: int | None = None) -> list[Task]:
+        """The tasks in order (at most ``limit``), as a list (:meth:`iter_tasks` makes them
+        one at a time)."""
+        return list(self.iter_tasks(limit))
 
 
 def override(data: Mapping[str, Any], field: str, value: Any) -> dict:
@@ -251,16 +283,35 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _flatten_axes(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"hub": {"inertia": [...]}}`` and ``{"hub.inertia": [...]}`` alike -> dotted keys."""
-    out: dict[str, Any] = {}
+def _flatten_axes(table: Mapping[str, Any], prefix: str = "",
+                  out: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``{"hub": {"inertia": [...]}}`` and ``{"hub.inertia": [...]}`` alike -> dotted keys;
+    a field given twice (once quoted, once dotted) is refused."""
+    out = {} if out is None else out
     for key, value in table.items():
         name = f"{prefix}{key}"
         if isinstance(value, Mapping) and not any(k in value for k in (*_FORMS, "num")):
-            out.update(_flatten_axes(value, f"{name}."))
-        else:
-            out[name] = value
+            _flatten_axes(value, f"{name}.", out)
+            continue
+        if name in out:
+            raise SweepSpecError(f"axes.{name!r}", None, "given twice (as a quoted key "
+                                 f"\"{name}\" and as a dotted key {name}): give each axis once")
+        out[name] = value
     return out
+
+
+def _distinct(key: str, spec: Any, numbers: tuple[float, ...], ranged: bool) -> None:
+    """Refuse an axis with two equal values: they are one task key, one part, one row."""
+    seen: dict[float, int] = {}
+    for i, x in enumerate(numbers):
+        if x in seen:
+            if ranged:
+                raise SweepSpecError(key, dict(spec), f"points {seen[x]} and {i} are equal "
+                                     f"(to 12 digits: {x:.12g}); a range's points must be "
+                                     "distinct: use fewer points or wider ends")
+            raise SweepSpecError(key, spec, f"values {seen[x]} and {i} are equal ({x:.12g} "
+                                 "to 12 digits); give each grid value once")
+        seen[x] = i
 
 
 def _axis_values(field: str, spec: Any) -> tuple[tuple, tuple[float, ...], str]:
@@ -269,6 +320,9 @@ def _axis_values(field: str, spec: Any) -> tuple[tuple, tuple[float, ...], str]:
     if isinstance(spec, list):
         if not spec:
             raise SweepSpecError(key, spec, "empty axis: give at least one value")
+        if len(spec) > MAX_AXIS_VALUES:
+            raise SweepSpecError(key, f"<list of {len(spec)} values>", f"at most "
+                                 f"{MAX_AXIS_VALUES} values per axis")
         numbers, units = [], set()
         for i, v in enumerate(spec):
             if _is_number(v):
@@ -287,6 +341,8 @@ def _axis_values(field: str, spec: Any) -> tuple[tuple, tuple[float, ...], str]:
         if len(units) > 1:
             raise SweepSpecError(key, spec, f"write every value in one unit (found "
                                  f"{', '.join(sorted(map(repr, units)))})")
+        rounded = tuple(float(f"{x:.12g}") for x in numbers)
+        _distinct(key, spec, rounded, ranged=False)
         return tuple(spec), tuple(numbers), units.pop()
     if not isinstance(spec, Mapping):
         raise SweepSpecError(key, spec, "must be a list of values or a table {linspace = "
@@ -300,6 +356,10 @@ def _axis_values(field: str, spec: Any) -> tuple[tuple, tuple[float, ...], str]:
     num = spec.get("num")
     if not _is_int(num) or num < 1:
         raise SweepSpecError(f"{key}.num", num, "empty axis: num must be an integer >= 1")
+    if num > MAX_AXIS_VALUES:
+        raise SweepSpecError(f"{key}.num", num, f"at most {MAX_AXIS_VALUES} points per axis "
+                             "(each is a problem the spec checks and a task per point of the "
+                             "other axes): use fewer points, or split the range into specs")
     ends = spec[form]
     if not isinstance(ends, list) or len(ends) != 2:
         raise SweepSpecError(f"{key}.{form}", ends, "must be [start, stop]")
@@ -323,6 +383,7 @@ def _axis_values(field: str, spec: Any) -> tuple[tuple, tuple[float, ...], str]:
     else:
         numbers = np.linspace(a, b, num)
     nums = tuple(float(f"{x:.12g}") for x in numbers)
+    _distinct(key, spec, nums, ranged=True)
     values = tuple((f"{x:.12g} {ua}" if ua else x) for x in nums)
     return values, nums, ua
 
@@ -370,13 +431,15 @@ def _parse(data: Mapping[str, Any], src: Path | None) -> SweepSpec:
         raise SweepSpecError("problem", prob, "must be a problem file path (a string)")
     problem_path = Path(prob) if src is None else (src.parent / prob)
     try:
-        with problem_path.open("rb") as fh:
-            problem_data = tomllib.load(fh)
-    except OSError as exc:
-        raise SweepSpecError("problem", prob, f"cannot read {problem_path}: "
-                             f"{exc.strerror}") from None
+        problem_data = tomllib.loads(read_text_file(problem_path, "problem file"))
+    except ProblemError as exc:
+        raise SweepSpecError("problem", prob, f"{problem_path}: {exc.allowed}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SweepSpecError("problem", prob, f"TOML syntax error: {exc}") from None
+        raise SweepSpecError("problem", prob, f"{problem_path}: TOML syntax error: {exc}"
+                             ) from None
+    except RecursionError:
+        raise SweepSpecError("problem", prob, f"{problem_path}: TOML nested too deeply"
+                             ) from None
     try:
         parse_problem(problem_data, problem_path)
     except ProblemError as exc:
@@ -415,8 +478,16 @@ def _parse(data: Mapping[str, Any], src: Path | None) -> SweepSpec:
     if histories and job not in HISTORY_JOBS:
         raise SweepSpecError("histories", histories, f"job = {job!r} has no time histories; "
                              f"only {', '.join(map(repr, HISTORY_JOBS))} do")
-    return SweepSpec(src, problem_path, problem_data, job, options, tuple(axes), draws,
+    spec = SweepSpec(src, problem_path, problem_data, job, options, tuple(axes), draws,
                      description, histories)
+    if spec.n_tasks > MAX_TASKS:
+        sizes = " x ".join(str(len(a.values)) for a in spec.axes) or "1"
+        per = "" if draws is None else f" x {spec._chunks} chunks of draws"
+        raise SweepSpecError("", None, f"{spec.n_tasks} tasks ({sizes} grid points{per}); at "
+                             f"most {MAX_TASKS} (one part file each): use fewer grid points"
+                             + ("" if draws is None else " or a larger draws.chunk")
+                             + ", or split the sweep into specs")
+    return spec
 
 
 def _draws(table: Any, job: str) -> Draws:
@@ -438,6 +509,9 @@ def _draws(table: Any, job: str) -> Draws:
         raise SweepSpecError("draws.seed", seed, "must be an integer >= 0")
     if not _is_int(chunk) or chunk < 1:
         raise SweepSpecError("draws.chunk", chunk, "must be an integer >= 1")
+    if chunk > MAX_CHUNK:
+        raise SweepSpecError("draws.chunk", chunk, f"at most {MAX_CHUNK} draws per task (one "
+                             "task flies its draws in one batch, in memory)")
     return Draws(count, seed, min(chunk, count))
 
 
@@ -447,14 +521,16 @@ def load_sweep(path: str | Path) -> SweepSpec:
     Raises
     ------
     SweepSpecError
-        If the file is missing, is not TOML, or any key is invalid (named in the message).
+        If the file is missing, not a regular file, larger than 1 MiB, not UTF-8 (a leading
+        byte-order mark is accepted), not TOML, or any key is invalid (named in the message).
     """
     path = Path(path)
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise SweepSpecError("", None, f"cannot read sweep spec: {exc.strerror}", path) from None
+        data = tomllib.loads(read_text_file(path, "sweep spec"))
+    except ProblemError as exc:
+        raise SweepSpecError("", None, exc.allowed, path) from None
     except tomllib.TOMLDecodeError as exc:
         raise SweepSpecError("", None, f"TOML syntax error: {exc}", path) from None
+    except RecursionError:
+        raise SweepSpecError("", None, "TOML nested too deeply", path) from None
     return parse_sweep(data, path)
