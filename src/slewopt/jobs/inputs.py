@@ -91,6 +91,9 @@ def refuse_rate_limit(problem: Problem, job: str) -> None:
     if rate is None:
         return
     u = problem.units.torque
-    raise ValueError(f"maneuver.torque_rate_limit = {to_display(rate, u):g} {u}/s: {job} does "
-                     "not honour a torque-rate limit (only mintime does); remove it from the "
+    translation = getattr(problem.structure, "coordinate", "rotation") == "translation"
+    name, what = (("force_rate_limit", "force-rate") if translation
+                  else ("torque_rate_limit", "torque-rate"))
+    raise ValueError(f"maneuver.{name} = {to_display(rate, u):g} {u}/s: {job} does "
+                     f"not honour a {what} limit (only mintime does); remove it from the "
                      "problem file to run " + job)
