@@ -4,25 +4,97 @@ Python keyword is the flag without ``--``, dashes as underscores) and the value 
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import math
-from collections.abc import Iterator
+import numbers
+from collections.abc import Callable, Iterator
+from typing import Any, TypeVar
 
 from slewopt.model import build_model
 from slewopt.problem.spec import LumpedStructure, Problem
 
 __all__ = ["MAX_DRAWS", "MAX_ELEMENTS", "MAX_FLEET", "MAX_GENERATIONS", "MAX_POPSIZE",
-           "check_draws", "check_elements", "check_fraction", "check_int", "check_positive",
+           "ArgumentError", "check_arguments", "check_draws", "check_elements", "check_fraction",
+           "check_int", "check_positive",
            "fit_modes", "flag_names", "parse_pair", "stable_gains"]
 
 
 def _shown(value) -> str:
-    """``value`` as a person typed it (no numpy repr)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    """``value`` as a person typed it (no numpy repr; a text or a bool as its repr, so
+    ``'1'``, ``True`` and ``1`` read differently)."""
+    if isinstance(value, bool | str) or not isinstance(value, numbers.Real):
+        return repr(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    return f"{float(value):g}"
+
+
+class ArgumentError(ValueError, TypeError):
+    """An argument of a front-door job has the wrong type (a text where a number belongs, a
+    bool, a list, None where none is allowed, a non-finite number): the message names the
+    argument and the value as given. Both a ValueError and a TypeError."""
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_KINDS = {"int": "an integer", "float": "a finite number", "bool": "True or False",
+          "str": "a text (str)"}
+
+
+def _kind(annotation: Any) -> tuple[str | None, bool]:
+    """The checked kind of a (string) annotation and whether None is allowed."""
+    parts = [p.strip() for p in str(annotation).split("|")]
+    optional = "None" in parts
+    rest = [p for p in parts if p != "None"]
+    kind = rest[0] if len(rest) == 1 and rest[0] in _KINDS else None
+    return kind, optional
+
+
+def _ok(kind: str, value: Any) -> bool:
+    if kind == "bool":
+        return isinstance(value, bool) or type(value).__name__ == "bool_"
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return False
+    if kind == "int":
+        return isinstance(value, numbers.Integral)
+    if kind == "float":
+        return isinstance(value, numbers.Real) and math.isfinite(float(value))
+    return isinstance(value, str)
+
+
+def check_arguments(fn: _F) -> _F:
+    """Check the types of a front-door job's arguments from its annotations before it runs.
+
+    An argument annotated ``int``, ``float``, ``bool`` or ``str`` (optionally ``| None``) must
+    be one (a ``float`` also finite; a bool is not a number here); anything else raises
+    :class:`ArgumentError` naming the function, the argument and the value as given (its
+    repr). Ranges and choices stay the job's own checks, with the command-line flag's name.
+    """
+    sig = inspect.signature(fn)
+    checks = {name: _kind(p.annotation) for name, p in sig.parameters.items()}
+    checks = {k: v for k, v in checks.items() if v[0] is not None}
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
-            value = float(value)
-        except (TypeError, ValueError):
-            return repr(value)
-    return f"{value:g}" if isinstance(value, float) else str(value)
+            bound = sig.bind(*args, **kwargs)
+        except TypeError as exc:
+            raise ArgumentError(f"{fn.__name__}(): {exc}") from None
+        for name, value in bound.arguments.items():
+            if name not in checks:
+                continue
+            kind, optional = checks[name]
+            if (value is None and optional) or _ok(kind, value):
+                continue
+            shown = repr(value)
+            if len(shown) > 80:
+                shown = shown[:77] + "..."
+            raise ArgumentError(f"{fn.__name__}({name}={shown}): must be {_KINDS[kind]}"
+                                f"{' or None' if optional else ''}, not "
+                                f"{type(value).__name__}")
+        return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 def check_int(value, flag: str, lo: int, hi: int | None = None) -> int:

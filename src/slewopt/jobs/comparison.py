@@ -14,7 +14,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
+from slewopt.jobs.checks import (
+    check_arguments,
+    check_elements,
+    check_int,
+    check_positive,
+    fit_modes,
+)
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
 from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
@@ -92,6 +98,7 @@ class ProfileComparison(JobResult):
                         energy_scale=to_display(1.0, u["residual_energy"]), effort=effort)
 
 
+@check_arguments
 def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
             elements: int = DEFAULT_ELEMENTS, model: str = "fe", alpha: float | None = None,
             level: float | None = None, mintime_modes: int = 2,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 
-from slewopt.jobs.checks import check_elements, fit_modes
+from slewopt.jobs.checks import check_arguments, check_elements, fit_modes
 from slewopt.jobs.inputs import as_problem
 from slewopt.jobs.mintime import check_rate_limit
 from slewopt.jobs.timescales import time_scales
@@ -97,6 +97,10 @@ def parse_rates(rates: str | Sequence[float] | None, unit: str) -> list[float] |
     > 0 (``None``: the default rates)."""
     if rates is None:
         return None
+    if not isinstance(rates, str) and any(isinstance(x, bool) for x in (
+            rates if isinstance(rates, list | tuple) else ())):
+        raise ValueError(f"--rates = {rates!r}: every rate must be a number (not a bool) > 0 "
+                         f"[{unit}/s]")
     try:
         given = [float(x) for x in (rates.split(",") if isinstance(rates, str) else rates)
                  if not isinstance(x, str) or x.strip()]
@@ -110,6 +114,7 @@ def parse_rates(rates: str | Sequence[float] | None, unit: str) -> list[float] |
     return given
 
 
+@check_arguments
 def frontier(problem: Problem | str | os.PathLike, *, modes: int | None = None,
              elements: int = DEFAULT_ELEMENTS, rates: str | Sequence[float] | None = None,
              progress: Callable[[str], None] | None = None) -> Frontier:

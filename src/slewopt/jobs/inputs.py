@@ -10,7 +10,7 @@ import os
 from collections.abc import Sequence
 
 from slewopt.loop.experiment import plant_problem
-from slewopt.problem.load import load_problem
+from slewopt.problem.load import check_problem, load_problem
 from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
 
@@ -26,9 +26,10 @@ MAX_GAIN = 1e12
 
 
 def as_problem(problem: Problem | str | os.PathLike) -> Problem:
-    """``problem`` itself, or the problem file it names, loaded and validated."""
+    """``problem`` itself, validated as the loader validates a file (a problem built or changed
+    in Python may break any of its rules), or the problem file it names, loaded."""
     if isinstance(problem, Problem):
-        return problem
+        return check_problem(problem)
     if isinstance(problem, str | os.PathLike):
         return load_problem(problem)
     raise TypeError(f"problem = {problem!r}: must be a Problem or the path of a problem file")

@@ -14,7 +14,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
+from slewopt.jobs.checks import (
+    check_arguments,
+    check_elements,
+    check_int,
+    check_positive,
+    fit_modes,
+)
 from slewopt.jobs.inputs import as_problem
 from slewopt.jobs.mintime_variants import (
     RateLimitedMinTime,
@@ -177,6 +183,7 @@ def _tf_error(res: MinTimeResult, modal, m, transcription: str) -> tuple[float |
                  f"{half} intervals")
 
 
+@check_arguments
 def min_time(problem: Problem | str | os.PathLike, modes: int | None = None, *,
              elements: int = DEFAULT_ELEMENTS, model: str = "fe", method: str = "auto",
              transcription: str = "trapezoidal", mesh: int | None = None,

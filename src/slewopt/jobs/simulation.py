@@ -15,6 +15,7 @@ import numpy as np
 
 from slewopt.design.sampled import critical_damping, sampled_loop_stability
 from slewopt.jobs.checks import (
+    check_arguments,
     check_elements,
     check_fraction,
     check_int,
@@ -29,7 +30,7 @@ from slewopt.loop.experiment import LAWS, ClosedLoopRun, run_problem
 from slewopt.loop.laws import Gains
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.problem.readout import readout
-from slewopt.problem.spec import Problem
+from slewopt.problem.spec import LumpedStructure, Problem
 from slewopt.problem.units import to_display
 from slewopt.results import JobResult, text_table
 
@@ -146,6 +147,7 @@ def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
     return out
 
 
+@check_arguments
 def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              gains: str | Sequence[float] | None = None, alpha: float | None = None,
              umax: float | None = None, ideal: bool = False, seed: int = 0,
@@ -251,6 +253,9 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                          f"plant is built from the finite elements (its higher-order terms need "
                          f"their shape functions); use --model fe (the default) or --plant "
                          f"linear")
+    if plant == "nonlinear" and isinstance(prob.structure, LumpedStructure):
+        raise ValueError(f"--plant = 'nonlinear': the large-slew plant is a hub with beams; "
+                         f"{prob.name} is a lumped problem (use --plant linear)")
     if plant == "nonlinear":
         from slewopt.loop.nonlinear import run_problem_nonlinear  # CasADi: only when asked
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from slewopt.design.sweeps import MuSurface, mu_surface
 from slewopt.jobs.checks import (
+    check_arguments,
     check_elements,
     check_int,
     check_positive,
@@ -118,6 +119,7 @@ def _mu_key(d: dict) -> str:
     return "mu_max" if d.get("coordinate") == "translation" else "mu_max_deg_s"
 
 
+@check_arguments
 def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
              elements: int = DEFAULT_ELEMENTS, grid: int = 50, alpha_max: float = 0.24,
              umax_range: str | Sequence[float] = (0.25, 2.5), family: str = "torque-shaped",

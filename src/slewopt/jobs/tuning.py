@@ -30,6 +30,7 @@ from slewopt.design.validate import Validation, validate_design
 from slewopt.jobs.checks import (
     MAX_GENERATIONS,
     MAX_POPSIZE,
+    check_arguments,
     check_draws,
     check_elements,
     check_int,
@@ -244,6 +245,7 @@ class Tuning(JobResult):
         return (*paths, csv)
 
 
+@check_arguments
 def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
          objective: str | None = None, max_overshoot: float | None = None,
          max_settling: float | None = None, max_saturation: float | None = None,
@@ -439,6 +441,7 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
     return Tuning(d, arrays, (res, val))
 
 
+@check_arguments
 def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
              law: str | None = None, draws: int = 100, seed: int = 0,
              modes: int | None = None,

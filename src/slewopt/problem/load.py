@@ -105,6 +105,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -137,7 +138,7 @@ from slewopt.problem.units import (
 )
 from slewopt.problem.units import unit_factor as _unit_factor
 
-__all__ = ["load_problem", "parse_problem", "read_text_file"]
+__all__ = ["check_problem", "load_problem", "parse_problem", "problem_data", "read_text_file"]
 
 KINDS = ("hub-beams", "lumped")
 COORDINATES = ("translation", "rotation")
@@ -696,3 +697,122 @@ def read_text_file(path: str | Path, what: str = "problem file",
         return raw.decode("utf-8-sig")  # a byte-order mark, as some editors write, is dropped
     except UnicodeDecodeError as exc:
         raise ProblemError("", None, f"not a UTF-8 text file (byte {exc.start})", path) from None
+
+
+def _si(value: Any, dimension: str) -> Any:
+    """A number as the loader's text ``"<repr> <SI unit>"``; anything else as it is (the
+    loader then refuses it with its own message)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return value
+    return f"{float(value)!r} {DIMENSIONS[dimension].si}"
+
+
+def _matrix(value: Any) -> Any:
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+def problem_data(problem: Problem) -> dict[str, Any]:
+    """A :class:`~slewopt.problem.spec.Problem` as the data of a problem file, in SI units:
+    :func:`parse_problem` of it gives the same problem (or the loader's error).
+
+    Parameters
+    ----------
+    problem : Problem
+        Any problem, e.g. one built with :func:`dataclasses.replace`.
+
+    Returns
+    -------
+    dict
+        Raw TOML-like data (numbers as ``"<value> <SI unit>"`` texts).
+    """
+    s, m = problem.structure, problem.maneuver
+    data: dict[str, Any] = {"name": problem.name}
+    if problem.description:
+        data["description"] = problem.description
+    if isinstance(s, HubBeamStructure):
+        coordinate = "rotation"
+        b = s.beams
+        data.update(kind="hub-beams", damping_ratio=s.damping_ratio,
+                    hub={"inertia": _si(s.hub_inertia, "inertia")})
+        if not isinstance(b, BeamSpec):
+            raise ProblemError("beams", b, "must be a BeamSpec")
+        data["beams"] = {"count": b.count, "root_radius": _si(b.root_radius, "length"),
+                         "tip_radius": _si(b.tip_radius, "length"),
+                         "EI": _si(b.EI, "stiffness_EI"),
+                         "mass_per_length": _si(b.mass_per_length, "mass_per_length"),
+                         "tip_mass": _si(b.tip_mass, "mass"),
+                         "tip_rotary_inertia": _si(b.tip_rotary_inertia, "inertia")}
+    elif isinstance(s, LumpedStructure):
+        coordinate = s.coordinate
+        rotation = coordinate == "rotation"
+        data.update(kind="lumped", lumped={
+            "coordinate": coordinate, "mass": _matrix(s.mass),
+            "mass_unit": DIMENSIONS["inertia" if rotation else "mass"].si,
+            "stiffness": _matrix(s.stiffness),
+            "stiffness_unit": DIMENSIONS["rotational_stiffness" if rotation
+                                         else "translational_stiffness"].si,
+            "input": _matrix(s.input), "output": _matrix(s.output),
+            "damping_ratio": s.damping_ratio})
+    else:
+        raise ProblemError("structure", type(s).__name__,
+                           "must be a HubBeamStructure or a LumpedStructure")
+    if coordinate not in _MANEUVER:
+        raise ProblemError("lumped.coordinate", coordinate, f"must be {_one_of(COORDINATES)}")
+    keys, dims = _MANEUVER[coordinate]
+    man: dict[str, Any] = {}
+    for attr, key, dim in zip(_MANEUVER_ATTRS, keys, dims, strict=True):
+        value = getattr(m, attr)
+        if value is not None:
+            man[key] = _si(value, dim)
+    man["alpha"] = m.alpha
+    data["maneuver"] = man
+    if problem.design.inertia is not None:
+        key, dim = _DESIGN[coordinate]
+        data["design"] = {key: _si(problem.design.inertia, dim)}
+    e = problem.experiment
+    exp = {key: _si(getattr(e, key), dim[0] if coordinate == "rotation" else dim[1])
+           for key, dim in _EXPERIMENT.items()}
+    if e.damping_ratio is not None:
+        exp["damping_ratio"] = e.damping_ratio
+    data["experiment"] = exp
+    data["uncertainty"] = {k: getattr(problem.uncertainty, k) for k in _UNCERTAINTY}
+    t = problem.tuning
+    tun: dict[str, Any] = {"objective": t.objective,
+                           "min_stability_margin": t.min_stability_margin}
+    for key, (rot, trans, _) in _TUNING.items():
+        value = getattr(t, key)
+        if value is not None:
+            tun[key] = _si(value, rot if coordinate == "rotation" else trans)
+    data["tuning"] = tun
+    return data
+
+
+def check_problem(problem: Any, name: str = "problem") -> Problem:
+    """Validate a :class:`~slewopt.problem.spec.Problem` object (one built or changed in
+    Python, e.g. by :func:`dataclasses.replace`) with the loader's own checks, in SI.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+    name : str
+        The argument that gave it, for the message.
+
+    Returns
+    -------
+    Problem
+        ``problem`` itself.
+
+    Raises
+    ------
+    ProblemError
+        Naming the argument, the field, its value (in SI) and what the loader allows.
+    """
+    if not isinstance(problem, Problem):
+        raise ProblemError("", None, f"must be a Problem, not {type(problem).__name__}", name)
+    try:
+        parse_problem(problem_data(problem))
+    except ProblemError as exc:
+        raise ProblemError(exc.field, exc.value, f"{exc.allowed} (a Problem given in Python, "
+                           "checked as the loader checks a file; values in SI)", name) from None
+    return problem
