@@ -162,27 +162,66 @@ class JobResult:
 
     @classmethod
     def load(cls, stem: str | Path) -> JobResult:
-        """Read a result written by :meth:`save` (its numbers and arrays, no live objects)."""
+        """Read a result written by :meth:`save` (its numbers and arrays, no live objects).
+
+        Raises
+        ------
+        ValueError
+            One line naming the file: missing, not UTF-8 JSON, nested too deeply, not a
+            slewopt result, a result of another kind, an NPZ that cannot be read (damaged,
+            a folder, or holding pickled objects), or fields its :meth:`summary` cannot use.
+        """
         base = _stem(stem)
         jpath = base.with_name(base.name + ".json")
         try:
+            if jpath.exists() and not jpath.is_file():
+                raise ValueError("not a regular file")
             doc = json.loads(jpath.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+        except OSError as exc:
+            raise ValueError(f"{jpath}: not a readable slewopt result ({exc.strerror})"
+                             ) from None
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{jpath}: not a slewopt result (not UTF-8 text: byte "
+                             f"{exc.start})") from None
+        except RecursionError:
+            raise ValueError(f"{jpath}: not a slewopt result (JSON nested too deeply)") from None
+        except ValueError as exc:  # json.JSONDecodeError and the folder case
             raise ValueError(f"{jpath}: not a readable slewopt result ({exc})") from None
         meta = doc.pop(META, None) if isinstance(doc, dict) else None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise ValueError(f"{jpath}: not a slewopt result file (no {META!r} entry of "
                              f"format {FORMAT!r})")
         kind = meta.get("kind")
+        if not isinstance(kind, str):
+            raise ValueError(f"{jpath}: not a slewopt result file ({META}.kind = {kind!r}: "
+                             "must be the name of a result kind)")
+        if kind not in _REGISTRY:
+            import slewopt.jobs  # noqa: F401 - defines (registers) every result kind
+
         target = _REGISTRY.get(kind) if cls is JobResult else cls
         if target is None or target.kind != kind:
-            raise ValueError(f"{jpath}: holds a {kind!r} result, not a {cls.kind!r} one")
+            known = ", ".join(sorted(k for k in _REGISTRY if k != "result"))
+            raise ValueError(f"{jpath}: holds a {kind!r} result, not a "
+                             + (f"{cls.kind!r} one" if cls is not JobResult
+                                else f"known kind ({known})"))
         npath = base.with_name(base.name + ".npz")
         arrays: dict[str, np.ndarray] = {}
-        if npath.exists():
-            with np.load(npath, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        return target(doc, arrays)
+        if npath.exists() or npath.is_symlink():
+            try:
+                with np.load(npath, allow_pickle=False) as z:
+                    arrays = {k: z[k] for k in z.files}
+            except Exception as exc:  # numpy's, zipfile's and zlib's errors: name the file
+                why = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+                raise ValueError(f"{npath}: not a readable slewopt result NPZ "
+                                 f"({type(exc).__name__}: {why})") from None
+        try:
+            result = target(doc, arrays)
+            result.summary()
+            result.table()
+        except Exception as exc:  # a forged or damaged file: its fields are not the kind's
+            raise ValueError(f"{jpath}: not a valid {kind!r} result (its fields do not "
+                             f"make one: {type(exc).__name__}: {exc})") from None
+        return result
 
 
 def load_result(stem: str | Path) -> JobResult:

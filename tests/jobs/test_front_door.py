@@ -115,7 +115,7 @@ def test_min_time_is_the_command_and_honours_the_files_rate_limit(capsys, tmp_pa
     assert np.max(np.abs(du)) <= 2.0 * (1 + 1e-6)
     # the jobs that fly references that ignore it refuse the file, naming the key
     for job in (slewopt.compare, slewopt.simulate, slewopt.tune):
-        with pytest.raises(ValueError, match=r"maneuver.torque_rate_limit = 2 N/s"):
+        with pytest.raises(ValueError, match=r"maneuver.force_rate_limit = 2 N/s"):
             job(limited)
 
 

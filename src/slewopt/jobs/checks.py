@@ -37,7 +37,7 @@ class ArgumentError(ValueError, TypeError):
 
 
 _F = TypeVar("_F", bound=Callable[..., Any])
-_KINDS = {"int": "an integer", "float": "a finite number", "bool": "True or False",
+_KINDS = {"int": "an integer", "float": "a number", "bool": "True or False",
           "str": "a text (str)"}
 
 
@@ -58,7 +58,7 @@ def _ok(kind: str, value: Any) -> bool:
     if kind == "int":
         return isinstance(value, numbers.Integral)
     if kind == "float":
-        return isinstance(value, numbers.Real) and math.isfinite(float(value))
+        return isinstance(value, numbers.Real)
     return isinstance(value, str)
 
 
@@ -66,7 +66,7 @@ def check_arguments(fn: _F) -> _F:
     """Check the types of a front-door job's arguments from its annotations before it runs.
 
     An argument annotated ``int``, ``float``, ``bool`` or ``str`` (optionally ``| None``) must
-    be one (a ``float`` also finite; a bool is not a number here); anything else raises
+    be one (an integer is a ``float``; a bool is not a number here); anything else raises
     :class:`ArgumentError` naming the function, the argument and the value as given (its
     repr). Ranges and choices stay the job's own checks, with the command-line flag's name.
     """

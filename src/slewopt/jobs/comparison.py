@@ -32,11 +32,14 @@ from slewopt.references.catalog import design_inertia_sweep, standard_profiles
 from slewopt.references.compare import compare_profiles
 from slewopt.results import JobResult, text_table
 
-__all__ = ["ProfileComparison", "compare"]
+__all__ = ["MAX_ROBUSTNESS", "ProfileComparison", "compare"]
 
 _COLUMNS = ("tf", "time_penalty", "residual_energy", "peak_root_moment", "peak_tip_deflection",
             "peak_torque", "angle_error", "robustness_width")
 
+
+MAX_ROBUSTNESS = 10_001
+"""Most frequency factors of the robustness study (each is an open-loop run per profile)."""
 
 class ProfileComparison(JobResult):
     """Open-loop metrics of every profile on one plant (``slewopt.compare``).
@@ -128,7 +131,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         Also compare the certified minimum-time slew of the rigid + K-mode model, flown on the
         full plant (-1: leave it out).
     robustness_points : int
-        Frequency factors of the robustness study, evenly spaced over [0.5, 1.5] (>= 3).
+        Frequency factors of the robustness study, evenly spaced over [0.5, 1.5] (3 to
+        MAX_ROBUSTNESS).
     progress : callable, optional
         Called with a line per stage (e.g. print to stderr).
 
@@ -146,9 +150,9 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
     if level is not None:
         check_positive(level, "--level", f"{prob.units.torque} x rad")
-    if not (isinstance(robustness_points, int) and robustness_points >= 3):
+    if not (isinstance(robustness_points, int) and 3 <= robustness_points <= MAX_ROBUSTNESS):
         raise ValueError(f"--robustness-points = {robustness_points!r}: must be an integer "
-                         ">= 3 (the factors must bracket 1)")
+                         f"in [3, {MAX_ROBUSTNESS}] (the factors must bracket 1)")
     if model not in MODEL_KINDS:
         raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
     say = progress or (lambda _m: None)

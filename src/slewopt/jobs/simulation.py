@@ -312,7 +312,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         ("open_loop" if open_loop else "continuous_loop" if continuous
          else "sampled_loop"): loop,
         "band": band, "damping_ratio": prob.structure.damping_ratio,
-        "friction": not no_friction, "impulses": len(impulses),
+        "friction": not (no_friction or ideal), "impulses": len(impulses),
         "sample_rate_hz": cfg.sample_rate,
         "coordinate": "rotation" if r.rotation else "translation",
         "units": {"peak_torque": u.torque, "residual_energy": r.energy,

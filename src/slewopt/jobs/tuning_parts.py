@@ -20,6 +20,7 @@ from slewopt.loop.plant import FrictionPlant
 from slewopt.model import build_model, truncate
 from slewopt.problem.readout import Readout, readout
 from slewopt.problem.units import to_display
+from slewopt.sweep.stats import order_statistic_ranks
 
 __all__ = [
     "RENAMED",
@@ -244,11 +245,16 @@ def interval_lines(v: dict, units: dict) -> list[str]:
         return []
     ql = q_label(oos["quantile"])
     e, unit = coordinate(oos, "overshoot", units)
+    # an interval end is open (-inf or inf) when the draws are too few to bound the quantile;
+    # a saved None is then that end, not an unsettled run
+    low_rank, high_rank = order_statistic_ranks(v["draws"], oos["quantile"], oos["level"])
+    open_low, open_high = low_rank < 1, high_rank > v["draws"]
 
     def ci(x, fmt):
-        def f(y):
-            return "inf" if y is None else format(y, fmt)
-        return f"{f(x['value'])} [{f(x['low'])}, {f(x['high'])}]"
+        def f(y, none="inf"):
+            return none if y is None else format(y, fmt)
+        return (f"{f(x['value'])} [{f(x['low'], '-inf' if open_low else 'inf')}, "
+                f"{f(x['high'])}]")
 
     line = (f"  out of sample  {ql} overshoot {ci(e, '.3g')} {unit}, {ql} settling "
             f"{ci(oos['settling_time_s'], '.2f')} s")
@@ -256,7 +262,11 @@ def interval_lines(v: dict, units: dict) -> list[str]:
     if fm:
         line += (f"; all constraints met in {100 * fm['fraction']:.1f} % [{100 * fm['low']:.1f}, "
                  f"{100 * fm['high']:.1f}]")
-    out = [line + f" ({100 * oos['level']:g} % intervals)"]
+    line += f" ({100 * oos['level']:g} % intervals"
+    if open_low or open_high:
+        line += (f"; {v['draws']} draw{'s are' if v['draws'] != 1 else ' is'} too few to "
+                 f"bound the {ql} on {'both sides' if open_low and open_high else 'one side'}")
+    out = [line + ")"]
     if v.get("failures"):
         out.append(f"  failing draws  {v['failures']['sentence']}")
     return out
