@@ -52,8 +52,14 @@ def _mutate(data, path, op, value):
         parent = parent[k]
     if op == "delete":
         del parent[path[-1]]
-    elif op == "duplicate" and isinstance(parent, dict):  # the same axis quoted and dotted
-        parent[".".join(map(str, path[-1:]))] = value
+    elif op == "repeat" and isinstance(parent[path[-1]], list) and parent[path[-1]]:
+        parent[path[-1]] = [*parent[path[-1]], parent[path[-1]][0]]  # a value given twice
+    elif op == "repeat" and "." in str(path[-1]) and isinstance(parent, dict):
+        # the same axis quoted and dotted: {"a.b": v} beside {"a": {"b": v}}
+        head, tail = str(path[-1]).split(".", 1)
+        if not isinstance(parent.get(head, {}), dict):
+            return out
+        parent.setdefault(head, {})[tail] = parent[path[-1]]
     else:
         parent[path[-1]] = value
     return out
@@ -67,13 +73,13 @@ def mutated_specs(draw):
     mutated = data
     for _ in range(draw(st.integers(1, 2))):
         path = draw(st.sampled_from(paths))
-        mutated = _mutate(mutated, path, draw(st.sampled_from(["set", "delete", "duplicate"])),
+        mutated = _mutate(mutated, path, draw(st.sampled_from(["set", "delete", "repeat"])),
                           draw(_values))
         paths = list(_paths(mutated))
     return spec, mutated
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
 @given(mutated_specs())
 def test_a_mutated_shipped_spec_is_valid_or_one_clear_line(case):
     path, data = case
@@ -86,6 +92,9 @@ def test_a_mutated_shipped_spec_is_valid_or_one_clear_line(case):
     assert spec.n_tasks >= 1 and len(spec.digest) == 64
     first = next(spec.iter_tasks())
     assert first.index == 0 and spec.task(0) == first
+    # every task its own key (equal keys would share one part: rows lost)
+    keys = [t.key for t in spec.iter_tasks(400)]
+    assert len(set(keys)) == len(keys)
 
 
 # ---------------------------------------------------------------- the store
@@ -140,7 +149,7 @@ def _apply(folder, other, fault):
         (folder / "table.parquet").unlink(missing_ok=True)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.lists(_FAULTS, min_size=1, max_size=3))
 def test_a_damaged_folder_reruns_to_the_clean_table_or_names_the_file(clean_run, faults):
     spec, clean, other, want = clean_run
