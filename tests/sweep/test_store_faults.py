@@ -245,14 +245,17 @@ def test_translation_rate_limit_failure_names_the_force_field(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- the driver dies
-def test_pool_workers_end_when_the_driver_is_killed(write_spec, tmp_path):
-    body = ('[options]\nlaw = "II"\nmodes = 2\nelements = 4\nduration = 4.0\n'
-            '[draws]\ncount = 40\nseed = 1\nchunk = 1\n')
-    spec = write_spec(body, job="validate")
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_workers_end_when_the_driver_is_killed(write_spec, tmp_path, backend):
+    body = ('[options]\nelements = 2\nmodes = 1\n[axes]\n"hub.inertia" = { linspace = '
+            '["4 ozf*in*s^2", "8 ozf*in*s^2"], num = 50 }\n"beams.tip_mass" = { linspace = '
+            '["0.1 ozf*s^2/in", "0.2 ozf*s^2/in"], num = 40 }\n')
+    spec = write_spec(body)  # 2000 short tasks: still running when the driver is killed
     env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "slewopt.cli.main", "sweep", str(spec),
-                             "--out", str(out), "--backend", "processes", "--workers", "2"],
+                             "--out", str(out), "--backend", backend, "--workers",
+                             "2" if backend == "processes" else "1"],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 240

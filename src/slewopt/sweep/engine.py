@@ -11,7 +11,7 @@ reason. A worker that dies takes its task with it: on a local
 pool the pool breaks and the run stops (what finished is kept; rerun to resume); on Dask the
 scheduler retries the task on another worker a few times, then it is recorded as failed. A
 driver that dies takes its workers with it (each pool worker watches the driver; a Dask
-LocalCluster's workers are watched by their nannies in the driver's process).
+LocalCluster's worker processes watch their nanny, which runs in the driver; both tested).
 
 Tasks are taken from the iterable a few at a time (about two per worker ahead of the running
 ones), so a sweep of many tasks starts at once and holds only the tasks in flight.
