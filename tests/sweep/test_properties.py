@@ -3,7 +3,9 @@ SweepSpecError line (never another exception); a results folder whose parts and 
 corrupted, copied, deleted or truncated gives, after a rerun, the clean table or a one-line
 error naming the file."""
 
+import contextlib
 import copy
+import io
 import json
 import os
 import shutil
@@ -159,9 +161,6 @@ def test_a_damaged_folder_reruns_to_the_clean_table_or_names_the_file(clean_run,
         shutil.copytree(clean, folder)
         for fault in faults:
             _apply(folder, other, fault)
-        import contextlib
-        import io
-
         err = io.StringIO()
         out = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
