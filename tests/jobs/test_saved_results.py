@@ -3,6 +3,7 @@ numpy, zipfile or recursion traceback; and every result type loads in a fresh pr
 
 import json
 import os
+import random
 import subprocess
 import sys
 from pathlib import Path
@@ -87,7 +88,7 @@ def test_damaged_npz_is_named(saved, tmp_path):
     stem = copy(saved, tmp_path, "simulation")
     n = tmp_path / "r.npz"
     good = n.read_bytes()
-    for bad in (good[: len(good) // 2], b"", os.urandom(4096)):
+    for bad in (good[: len(good) // 2], b"", random.Random(0).randbytes(4096)):
         n.write_bytes(bad)
         assert "not a readable slewopt result NPZ" in refused(stem, n)
     with open(n, "wb") as fh:  # an object array: pickled, never unpickled on load

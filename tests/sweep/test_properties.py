@@ -7,7 +7,7 @@ import contextlib
 import copy
 import io
 import json
-import os
+import random
 import shutil
 import tempfile
 import tomllib
@@ -135,7 +135,7 @@ def _apply(folder, other, fault):
     if what in ("truncate", "empty", "garbage"):
         raw = p.read_bytes()
         p.write_bytes({"truncate": raw[: int(frac * len(raw))], "empty": b"",
-                       "garbage": os.urandom(max(1, int(frac * 4096)))}[what])
+                       "garbage": random.Random(i).randbytes(max(1, int(frac * 4096)))}[what])
     elif what == "delete":
         p.unlink()
     elif what == "copy_over" and p != q:

@@ -3,6 +3,7 @@ hang, every fault of the folder either recomputed or a one-line error naming the
 
 import json
 import os
+import random
 import shutil
 import signal
 import subprocess
@@ -111,7 +112,7 @@ def test_a_damaged_part_is_recomputed(clean, capsys, damage):
     part = parts_of(folder)[1]
     raw = part.read_bytes()
     part.write_bytes({"truncate": raw[: len(raw) // 2], "empty": b"",
-                      "garbage": os.urandom(len(raw))}[damage])
+                      "garbage": random.Random(0).randbytes(len(raw))}[damage])
     code, d = sweep(capsys, spec, "--out", folder)
     assert code == 0 and d["done"] == 1 and d["rejected"] == [str(part)]
     pd.testing.assert_frame_equal(table(d["table"]), want, check_exact=True)
