@@ -115,7 +115,7 @@ def test_min_time_is_the_command_and_honours_the_files_rate_limit(capsys, tmp_pa
     assert np.max(np.abs(du)) <= 2.0 * (1 + 1e-6)
     # the jobs that fly references that ignore it refuse the file, naming the key
     for job in (slewopt.compare, slewopt.simulate, slewopt.tune):
-        with pytest.raises(ValueError, match=r"maneuver.torque_rate_limit = 2 N/s"):
+        with pytest.raises(ValueError, match=r"maneuver.force_rate_limit = 2 N/s"):
             job(limited)
 
 
@@ -216,3 +216,16 @@ def test_a_design_only_objective_is_not_called_a_fleet_quantile():
                      popsize=2, generations=1, draws=2)
     head = t.summary().splitlines()[0]
     assert "tuned for maneuver_time (a property of the design" in head and "p95" not in head
+
+
+def test_jobs_package_names_are_the_functions_even_after_their_modules_load():
+    import importlib
+    import types
+
+    import slewopt.jobs
+
+    importlib.import_module("slewopt.jobs.frontier")  # a submodule of the same name as its job
+    importlib.import_module("slewopt.jobs.reference")
+    for name in ("frontier", "reference", "simulate", "min_time", "compare", "tune"):
+        job = getattr(slewopt.jobs, name)
+        assert callable(job) and not isinstance(job, types.ModuleType), name

@@ -10,7 +10,7 @@ import os
 from collections.abc import Sequence
 
 from slewopt.loop.experiment import plant_problem
-from slewopt.problem.load import load_problem
+from slewopt.problem.load import check_problem, load_problem
 from slewopt.problem.spec import Problem, RigidBodyProblem
 from slewopt.problem.units import to_display
 
@@ -26,15 +26,18 @@ MAX_GAIN = 1e12
 
 
 def as_problem(problem: Problem | str | os.PathLike) -> Problem:
-    """``problem`` itself, or the problem file it names, loaded and validated (a rigid-body
+    """``problem`` itself, validated as the loader validates a file (a problem built or changed
+    in Python may break any of its rules), or the problem file it names, loaded (a rigid-body
     problem is refused: only ``min_time`` takes one)."""
     if isinstance(problem, str | os.PathLike):
         problem = load_problem(problem)
+        if isinstance(problem, Problem):
+            return problem
     if isinstance(problem, RigidBodyProblem):
         raise ValueError(f"{problem.source or problem.name}: a rigid-body problem (kind = "
                          "'rigid-body'); only mintime takes one")
     if isinstance(problem, Problem):
-        return problem
+        return check_problem(problem)
     raise TypeError(f"problem = {problem!r}: must be a Problem or the path of a problem file")
 
 
@@ -95,6 +98,9 @@ def refuse_rate_limit(problem: Problem, job: str) -> None:
     if rate is None:
         return
     u = problem.units.torque
-    raise ValueError(f"maneuver.torque_rate_limit = {to_display(rate, u):g} {u}/s: {job} does "
-                     "not honour a torque-rate limit (only mintime does); remove it from the "
+    translation = getattr(problem.structure, "coordinate", "rotation") == "translation"
+    name, what = (("force_rate_limit", "force-rate") if translation
+                  else ("torque_rate_limit", "torque-rate"))
+    raise ValueError(f"maneuver.{name} = {to_display(rate, u):g} {u}/s: {job} does "
+                     f"not honour a {what} limit (only mintime does); remove it from the "
                      "problem file to run " + job)

@@ -18,6 +18,7 @@ from slewopt._io import check_output_path
 from slewopt.design.sampled import critical_damping, sampled_loop_stability
 from slewopt.design.sweeps import mu_times
 from slewopt.jobs.checks import (
+    check_arguments,
     check_elements,
     check_fraction,
     check_int,
@@ -34,7 +35,7 @@ from slewopt.loop.laws import Gains
 from slewopt.loop.lyapunov import mu_history
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.problem.readout import readout
-from slewopt.problem.spec import Problem
+from slewopt.problem.spec import LumpedStructure, Problem
 from slewopt.problem.units import to_display
 from slewopt.references.spec import DEFAULT_REFERENCE, ReferenceSpec, parse_reference_spec
 from slewopt.results import JobResult, text_table
@@ -158,6 +159,7 @@ def parse_impulses(texts: Sequence[str | Sequence[float]], torque_unit: str
     return out
 
 
+@check_arguments
 def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
              gains: str | Sequence[float] | None = None, alpha: float | None = None,
              umax: float | None = None, ideal: bool = False, seed: int = 0,
@@ -301,6 +303,9 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
                          f"plant is built from the finite elements (its higher-order terms need "
                          f"their shape functions); use --model fe (the default) or --plant "
                          f"linear")
+    if plant == "nonlinear" and isinstance(prob.structure, LumpedStructure):
+        raise ValueError(f"--plant = 'nonlinear': the large-slew plant is a hub with beams; "
+                         f"{prob.name} is a lumped problem (use --plant linear)")
     if plant == "linear" and model not in MODEL_KINDS:
         raise ValueError(f"--model = {model!r}: must be one of {', '.join(MODEL_KINDS)}")
     # the design model: the structure as modelled (its own damping), as Fig 7 and Eq 20 use
@@ -366,7 +371,7 @@ def simulate(problem: Problem | str | os.PathLike, law: str = "II", *,
         ("open_loop" if open_loop else "continuous_loop" if continuous
          else "sampled_loop"): loop,
         "band": band, "damping_ratio": prob.structure.damping_ratio,
-        "friction": not no_friction, "impulses": len(impulses),
+        "friction": not (no_friction or ideal), "impulses": len(impulses),
         "sample_rate_hz": cfg.sample_rate,
         "coordinate": "rotation" if r.rotation else "translation",
         "units": {"peak_torque": u.torque, "residual_energy": r.energy,
