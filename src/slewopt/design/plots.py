@@ -9,7 +9,7 @@ from matplotlib.ticker import NullFormatter
 
 from slewopt._io import atomic_write
 
-__all__ = ["plot_mu_surface", "plot_search", "plot_validation"]
+__all__ = ["plot_closed_loop_comparison", "plot_mu_surface", "plot_search", "plot_validation"]
 
 
 def _objective_unit(name: str) -> str:
@@ -173,5 +173,90 @@ def plot_mu_surface(surface, path=None, *, torque_unit: str = "N*m",
                  f"{g[1] * torque_scale:.4g}, {g[2]:.3g}; rigid + {surface.n_flexible} modes")
     if path is not None:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
+                                                   format=str(path).rsplit(".", 1)[-1]))
+    return fig
+
+
+def plot_closed_loop_comparison(data: dict, arrays: dict, path=None) -> Figure:
+    """The closed-loop comparison (``slewopt compare --closed-loop``): settling time against
+    reference time, one marker per reference (nominal hollow, the p95 over the draws filled
+    with its 95 % interval; tuned gains as triangles), and the nominal runs overlaid: the hub
+    angle error near the target with the settling band, the hub angle and the torque.
+
+    ``data`` and ``arrays`` are :class:`~slewopt.jobs.loop_comparison.ClosedLoopComparison`'s
+    (display units in ``data``, SI histories in ``arrays``)."""
+    import matplotlib as mpl
+
+    from slewopt.problem.units import to_display
+
+    u = data["units"]
+    rotation = data.get("coordinate", "rotation") == "rotation"
+    fig = Figure(figsize=(13, 9), layout="constrained")
+    (ax_s, ax_e), (ax_a, ax_u) = fig.subplots(2, 2)
+    sets = [(data["rows"], "o")]
+    if data.get("tuned_rows"):
+        sets.append((data["tuned_rows"], "^"))
+    colours = mpl.colormaps["tab10"]
+    names = [r["name"] for r in data["rows"]]
+    colour = {n: colours(i % 10) for i, n in enumerate(names)}
+    for rows, marker in sets:
+        for r in rows:
+            c = colour[r["name"]]
+            e = r["p95"]["settling_time_s"]
+            if e["value"] is not None:
+                lo = e["low"] if e["low"] is not None else e["value"]
+                hi = e["high"] if e["high"] is not None else e["value"]
+                ax_s.errorbar(r["tf"], e["value"], yerr=[[e["value"] - lo],
+                                                         [max(0.0, hi - e["value"])]],
+                              fmt=marker, color=c, ms=8, capsize=4,
+                              mec="k" if r["constraints_met"] else c)
+                if e["high"] is None:  # too few draws to bound the p95 from above
+                    ax_s.annotate("", (r["tf"], e["value"] + 0.25), (r["tf"], e["value"]),
+                                  arrowprops={"arrowstyle": "->", "color": c})
+            s = r["nominal"]["settling_time_s"]
+            if s is not None:
+                ax_s.plot(r["tf"], s, marker, ms=8, mfc="none", mec=c)
+    for n in names:
+        ax_s.plot([], [], "s", color=colour[n], label=n)
+    ax_s.plot([], [], "ko", mfc="none", label="nominal plant")
+    ax_s.errorbar([], [], yerr=[], fmt="ko", capsize=4,
+                  label=f"p95 of {data['draws']} draws, 95 % interval")
+    if len(sets) > 1:
+        ax_s.plot([], [], "k^", label="own tuned gains (p95; hollow: nominal)")
+    c = data.get("constraints", {})
+    if "settling [s]" in c:
+        ax_s.axhline(c["settling [s]"], color="0.5", ls="--", lw=1, label="settling bound")
+    ax_s.set(xlabel="reference time t_ref [s]", ylabel="settling time (2 % band) [s]",
+             title=f"Settling against reference time (law {data['law']}, realistic loop)")
+    ax_s.legend(fontsize=7, loc="best")
+    t = arrays["t"]
+    scale = 1.0 if rotation else to_display(1.0, u["overshoot"])
+
+    def pos(x):
+        return np.degrees(x) if rotation else np.asarray(x) * scale
+
+    th = pos(arrays["theta"])
+    target = float(np.median(th[:, -1]))
+    band = 0.02 * abs(target - float(th[0, 0]))
+    for i, n in enumerate(names):
+        ax_e.plot(t, th[i] - target, color=colour[n], lw=1)
+        ax_a.plot(t, th[i], color=colour[n], lw=1, label=n)
+        ax_u.plot(t, arrays["torque"][i] * to_display(1.0, u["torque"]), color=colour[n],
+                  lw=0.8)
+    for y in (-band, band):
+        ax_e.axhline(y, color="0.5", ls="--", lw=1)
+    ax_e.set_ylim(-4 * band, 4 * band)
+    p = u["overshoot"]
+    ax_e.set(xlabel="time [s]", ylabel=f"{'angle' if rotation else 'position'} - target [{p}]",
+             title="Near the target, nominal plant, same gains (2 % band dashed)")
+    ax_a.set(xlabel="time [s]", ylabel=f"hub {'angle' if rotation else 'position'} [{p}]",
+             title="Hub motion, nominal plant, same gains")
+    ax_u.set(xlabel="time [s]", ylabel=f"applied {'torque' if rotation else 'force'} "
+             f"[{u['torque']}]", title="Applied torque, nominal plant, same gains")
+    t_end = min(float(t[-1]), 2.5 * max(r["tf"] for r in data["rows"]))
+    for ax in (ax_e, ax_a, ax_u):
+        ax.set_xlim(0, t_end)
+    if path is not None:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=150, bbox_inches="tight",
                                                    format=str(path).rsplit(".", 1)[-1]))
     return fig

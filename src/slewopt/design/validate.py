@@ -19,13 +19,16 @@ from slewopt.design.robust import perturbed_plant, perturbed_problem
 from slewopt.design.space import Constraints
 from slewopt.loop.experiment import loop_config, make_reference
 from slewopt.loop.metrics import slew_metrics
-from slewopt.loop.simulate import simulate_loop
+from slewopt.loop.plant import FrictionPlant
+from slewopt.loop.simulate import LoopConfig, simulate_loop
 from slewopt.model import build_model, truncate
+from slewopt.model.modal import ModalModel
 from slewopt.problem.spec import Problem
+from slewopt.references.profile import Profile
 from slewopt.sweep.stats import QuantileEstimate, quantile_interval, wilson
 
-__all__ = ["NO_CONSTRAINTS", "Validation", "draw_problems", "validate_design",
-           "validation_factors"]
+__all__ = ["NO_CONSTRAINTS", "DrawnPlants", "Validation", "draw_plants", "draw_problems",
+           "fly_validation", "validate_design", "validation_factors"]
 
 NO_CONSTRAINTS = "no constraints given"
 """The verdict of a validation with nothing to check (never a "pass")."""
@@ -104,33 +107,64 @@ class Validation:
                     "worst": float(np.max(v))} for k, v in self.metrics.items()}
 
 
-def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int = 200,
-                    seed: int = 0, n_flexible: int = 6, n_elements: int = 12,
-                    constraints: Constraints | None = None, alpha: float | None = None,
-                    u_ref: float | None = None, duration: float | None = None) -> Validation:
-    """Fly ``gains`` (SI ``[g1, g2, g3]``) with ``law`` on ``draws`` perturbed plants.
+@dataclass(frozen=True)
+class DrawnPlants:
+    """The plants of a validation's draws, built once and flown with any design.
 
-    ``alpha`` and ``u_ref`` set law II's torque-shaped reference (default: the problem's alpha
-    and torque limit); the actuator always saturates at the problem's torque limit.
+    Attributes
+    ----------
+    factors : ndarray, shape (draws, 4)
+        Stiffness, tip-mass, hub-inertia and friction factors of each draw.
+    plants : tuple of FrictionPlant
+        The perturbed plant of each draw.
+    x0 : ndarray, shape (draws, n_states)
+        Each plant's initial rest state.
+    nominal : ModalModel
+        The nominal (design) model of the same modes and elements: the Eq 20 reference's model
+        and the output rows of the metrics.
     """
+
+    factors: np.ndarray
+    plants: tuple[FrictionPlant, ...]
+    x0: np.ndarray
+    nominal: ModalModel
+
+    @property
+    def draws(self) -> int:
+        """Number of draws."""
+        return len(self.plants)
+
+
+def draw_plants(problem: Problem, draws: int, seed: int, *, n_flexible: int = 6,
+                n_elements: int = 12) -> DrawnPlants:
+    """The plants of :func:`validate_design`'s draws (the root stream of ``seed``), to fly
+    several designs on the very same draws (:func:`fly_validation`)."""
     factors = validation_factors(problem, draws, seed)
-    config = loop_config(problem, seed=seed, duration=duration)
     nominal = truncate(build_model(problem, n_elements), n_flexible)
-    ref = make_reference(problem, nominal, law, config, alpha=alpha, u_max=u_ref)
-    plants = [perturbed_plant(problem, row, n_elements, n_flexible) for row in factors]
-    x0 = [plant.modal.rest_state(problem.maneuver.start) for plant in plants]
-    hist = simulate_loop(plants, ref, np.asarray(gains, float), np.array(x0), config,
-                         store_outputs=False)
+    plants = tuple(perturbed_plant(problem, row, n_elements, n_flexible) for row in factors)
+    x0 = np.array([plant.modal.rest_state(problem.maneuver.start) for plant in plants])
+    return DrawnPlants(factors, plants, x0, nominal)
+
+
+def fly_validation(problem: Problem, drawn: DrawnPlants, reference, gains: np.ndarray,
+                   config: LoopConfig, constraints: Constraints | None = None) -> Validation:
+    """Fly ``reference`` with ``gains`` on every plant of ``drawn`` in one batch (the noise of
+    member ``k`` from ``config``'s seed: the same for every design flown on ``drawn``) and
+    check ``constraints``."""
+    draws = drawn.draws
+    hist = simulate_loop(list(drawn.plants), reference, np.asarray(gains, float), drawn.x0,
+                         config, store_outputs=False)
     m = problem.maneuver
-    met = slew_metrics(hist, nominal, m.start, m.final, u_max=config.u_max)
-    energy = np.array([pl.modal.vibration_energy(x) for pl, x in zip(plants, hist.x_final,
-                                                                       strict=True)])
+    met = slew_metrics(hist, drawn.nominal, m.start, m.final, u_max=config.u_max)
+    energy = np.array([pl.modal.vibration_energy(x)
+                       for pl, x in zip(drawn.plants, hist.x_final, strict=True)])
     metrics = {
         "overshoot": met.overshoot, "settling_time": met.settling_time,
         "residual_angle": np.abs(met.residual_angle), "peak_torque": met.peak_torque,
         "saturation_time": met.saturation_time, "residual_energy": energy,
         "peak_root_moment": met.peak_root_moment,
     }
+    factors = drawn.factors
     constraints = constraints or Constraints()
     viol = constraints.violations({**metrics, "stability_margin": np.ones(draws)})
     if not viol:  # nothing to check is not a pass
@@ -145,3 +179,23 @@ def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int
         verdict = (f"fails in {100 * (1 - fraction['all']):.1f} % of draws; the weakest "
                    f"constraint is {worst} (met in {100 * fraction[worst]:.1f} %)")
     return Validation(draws, metrics, factors, fraction, verdict, meets)
+
+
+def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int = 200,
+                    seed: int = 0, n_flexible: int = 6, n_elements: int = 12,
+                    constraints: Constraints | None = None, alpha: float | None = None,
+                    u_ref: float | None = None, duration: float | None = None,
+                    profile: Profile | None = None, flexible: Profile | None = None
+                    ) -> Validation:
+    """Fly ``gains`` (SI ``[g1, g2, g3]``) with ``law`` on ``draws`` perturbed plants.
+
+    ``alpha`` and ``u_ref`` set law II's torque-shaped reference (default: the problem's alpha
+    and torque limit); ``profile`` / ``flexible`` fly another reference instead (see
+    :func:`~slewopt.loop.experiment.make_reference`). The actuator always saturates at the
+    problem's torque limit.
+    """
+    drawn = draw_plants(problem, draws, seed, n_flexible=n_flexible, n_elements=n_elements)
+    config = loop_config(problem, seed=seed, duration=duration)
+    ref = make_reference(problem, drawn.nominal, law, config, alpha=alpha, u_max=u_ref,
+                         profile=profile, flexible=flexible)
+    return fly_validation(problem, drawn, ref, gains, config, constraints)

@@ -8,13 +8,15 @@ Every job returns a :class:`~slewopt.results.JobResult` (``summary()``, ``to_dic
 from slewopt.jobs.comparison import ProfileComparison, compare
 from slewopt.jobs.frontier import Frontier, frontier
 from slewopt.jobs.inputs import PAPER_GAINS, as_problem
+from slewopt.jobs.loop_comparison import ClosedLoopComparison
 from slewopt.jobs.mintime import MinTime, min_time
 from slewopt.jobs.mintime_variants import RateLimitedMinTime, RobustMinTime
 from slewopt.jobs.simulation import Simulation, simulate
 from slewopt.jobs.surface_maps import SurfaceGrid, surfaces
 from slewopt.jobs.tuning import Tuning, ValidationReport, tune, validate
 
-__all__ = ["PAPER_GAINS", "Frontier", "MinTime", "ProfileComparison", "RateLimitedMinTime",
+__all__ = ["PAPER_GAINS", "ClosedLoopComparison", "Frontier", "MinTime", "ProfileComparison",
+           "RateLimitedMinTime",
            "RobustMinTime", "Simulation", "SurfaceGrid", "Tuning", "ValidationReport",
            "as_problem", "compare", "frontier", "min_time", "simulate", "surfaces", "tune",
            "validate"]

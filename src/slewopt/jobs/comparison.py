@@ -1,4 +1,5 @@
-"""The compare job: bang-bang against shaped torque, open loop on the flexible model.
+"""The compare job: bang-bang against shaped torque, open loop on the flexible model (and
+with ``closed_loop=True`` in the realistic loop, :mod:`slewopt.jobs.loop_comparison`).
 
 ``slewopt.compare(problem)`` is ``slewopt compare PROBLEM``: every standard profile designed with
 the problem's design inertia and torque limit, and the certified minimum-time slew of a smaller
@@ -10,12 +11,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from slewopt.jobs.checks import check_elements, check_int, check_positive, fit_modes
 from slewopt.jobs.inputs import as_problem, refuse_rate_limit
+from slewopt.jobs.loop_comparison import ClosedLoopComparison, compare_closed_loop
 from slewopt.jobs.timescales import time_scales
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS, modal_model
 from slewopt.ocp.solve import solve_min_time
@@ -93,12 +95,18 @@ class ProfileComparison(JobResult):
 
 
 def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
-            elements: int = DEFAULT_ELEMENTS, model: str = "fe", alpha: float | None = None,
+            elements: int | None = None, model: str = "fe", alpha: float | None = None,
             level: float | None = None, mintime_modes: int = 2,
-            robustness_points: int = 201,
-            progress: Callable[[str], None] | None = None) -> ProfileComparison:
+            robustness_points: int = 201, closed_loop: bool = False, law: str = "II",
+            gains: str | Sequence[float] | None = None, tuned: bool = False,
+            draws: int = 1000, seed: int = 0, fleet: int = 32,
+            references: Sequence[str] | str | None = None, duration: float | None = None,
+            popsize: int | None = None, generations: int | None = None, workers: int = 1,
+            progress: Callable[[str], None] | None = None
+            ) -> ProfileComparison | ClosedLoopComparison:
     """Compare bang-bang, torque-shaped and input-shaped profiles open loop
-    (``slewopt compare``).
+    (``slewopt compare``), or with ``closed_loop`` every reference flown in the realistic
+    loop (``slewopt compare --closed-loop``).
 
     Parameters
     ----------
@@ -106,11 +114,11 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         The problem, or its TOML file.
     modes : int, optional
         Flexible modes of the plant, >= 1 (default 10, or all the model has when fewer).
-    elements : int
-        Finite elements per beam.
+    elements : int, optional
+        Finite elements per beam (default 20; closed loop 12, as ``tune``).
     model : str
         Modal model of the plant and the minimum-time row: finite elements (``"fe"``) or the
-        exact characteristic-equation modes (``"exact"``).
+        exact characteristic-equation modes (``"exact"``; open loop only).
     alpha : float, optional
         Shaping parameter of the torque-shaped and versine profiles (default: the problem's).
     level : float, optional
@@ -122,16 +130,69 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         full plant (-1: leave it out).
     robustness_points : int
         Frequency factors of the robustness study, evenly spaced over [0.5, 1.5] (>= 3).
+    closed_loop : bool
+        Fly every reference (:data:`~slewopt.jobs.loop_comparison.CATALOGUE`) in the
+        problem's realistic loop, nominal and over ``draws`` fresh plant draws
+        (:func:`~slewopt.jobs.loop_comparison.compare_closed_loop`); the options below are
+        for it alone. ``modes`` then defaults to 6, ``mintime_modes`` must be >= 1.
+    law : str
+        ``"II"`` (the rigid reference) or ``"exact"`` (Eq 20).
+    gains : str or sequence of float, optional
+        The gains every reference flies, ``G1,G2,G3`` in the problem's torque unit per rad,
+        per rad/s and dimensionless (default the paper's, 3000,800,0).
+    tuned : bool
+        Also give each reference its own gains, searched over a fleet of ``fleet`` plant
+        draws as ``slewopt tune --fleet`` does (the same fleet for all), and fly them on the
+        same fresh draws.
+    draws : int
+        Fresh plant draws of ``[uncertainty]`` every reference is flown on.
+    seed : int
+        Seed of the noise, the fresh draws (its root stream) and the fleet (its own stream).
+    fleet : int
+        With ``tuned``: the search fleet's size.
+    references : sequence of str or str, optional
+        A subset of the catalogue (names, or a comma-separated text), in the order given.
+    duration : float, optional
+        Length of every run [s] (default ``experiment.duration``).
+    popsize, generations : int, optional
+        With ``tuned``: the differential evolution's (default 4 and 8, as ``tune --fleet``).
+    workers : int
+        Processes the references are flown (and tuned) on; the numbers do not depend on it.
     progress : callable, optional
         Called with a line per stage (e.g. print to stderr).
 
     Returns
     -------
-    ProfileComparison
-        The metrics of every profile and the design-inertia sweep.
+    ProfileComparison or ClosedLoopComparison
+        The metrics of every profile and the design-inertia sweep; closed loop, every
+        reference's nominal metrics and statistics over the draws, and the winner.
     """
     prob = as_problem(problem)
     refuse_rate_limit(prob, "compare")
+    loop_only = [f for f, on in (("--law", law != "II"), ("--gains", gains is not None),
+                                 ("--tuned", tuned), ("--draws", draws != 1000),
+                                 ("--seed", seed != 0), ("--fleet", fleet != 32),
+                                 ("--references", references is not None),
+                                 ("--duration", duration is not None),
+                                 ("--popsize", popsize is not None),
+                                 ("--generations", generations is not None),
+                                 ("--workers", workers != 1)) if on]
+    if closed_loop:
+        open_only = [f for f, on in (("--level", level is not None),
+                                     ("--robustness-points", robustness_points != 201)) if on]
+        if open_only:
+            raise ValueError(f"{', '.join(open_only)}: open-loop options (the robustness "
+                             "study), not for --closed-loop")
+        return compare_closed_loop(prob, law=law, gains=gains, tuned=tuned, draws=draws,
+                                   seed=seed, fleet=fleet, modes=modes, elements=elements,
+                                   model=model, alpha=alpha, mintime_modes=mintime_modes,
+                                   references=references, duration=duration, popsize=popsize,
+                                   generations=generations, workers=workers,
+                                   progress=progress)
+    if loop_only:
+        raise ValueError(f"{', '.join(loop_only)}: only with --closed-loop (the open-loop "
+                         "comparison flies no feedback)")
+    elements = DEFAULT_ELEMENTS if elements is None else elements
     elements = check_elements(elements)
     modes = fit_modes(prob, modes, 10, elements, lowest=1)
     mintime_modes = check_int(mintime_modes, "--mintime-modes", -1)
