@@ -289,6 +289,13 @@ def compare_closed_loop(prob: Problem, *, law: str = "II", gains=None, tuned: bo
                             max_saturation=None, min_margin=None, max_mu=None,
                             no_constraints=False, worst_case=False)
     _, vcons = val_problem_and_constraints(prob, law, None, cons)
+    run_length = duration if duration is not None else prob.experiment.duration
+    if tuned and cons.max_settling is not None and cons.max_settling >= run_length:
+        # as tune: the search counts a run that never settles at the run's length
+        raise ValueError(f"[tuning] max_settling = {cons.max_settling:g} s: must be below the "
+                         f"run's length, {run_length:g} s (--duration, default "
+                         "experiment.duration), or a run that never settles would meet it in "
+                         "the --tuned search")
     say(f"models: rigid + {modes} modes ({elements} elements per beam)")
     design = modal_model(prob, modes, "fe", elements)  # the shapers' model: the undamped one
     nominal = modal_model(plant, modes, "fe", elements)  # the nominal plant (simulate's)
