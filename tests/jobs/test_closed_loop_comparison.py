@@ -19,7 +19,7 @@ DRAWS = 100  # enough for a finite upper end of the p95's 95 % interval
 @pytest.fixture(scope="module")
 def cmp():
     return slewopt.compare(TAMU, closed_loop=True, draws=DRAWS,
-                           references="torque-shaped,zv,torque-shaped", **SMALL)
+                           references=["torque-shaped", "zv", "torque-shaped"], **SMALL)
 
 
 def test_torque_shaped_row_is_simulate(cmp):
@@ -76,7 +76,7 @@ def test_rows_are_comparable(cmp):
 
 
 def test_workers_do_not_change_the_numbers():
-    kw = dict(closed_loop=True, draws=6, references="zv,versine", **SMALL)
+    kw = dict(closed_loop=True, draws=6, references="zv;versine", **SMALL)
     one = slewopt.compare(TAMU, workers=1, **kw)
     two = slewopt.compare(TAMU, workers=2, **kw)
     assert one.data == two.data
@@ -118,7 +118,9 @@ def test_winner_logic():
 
 
 @pytest.mark.parametrize("kw, match", [
-    ({"closed_loop": True, "references": "zv,chebyshev"}, "--references = 'zv,chebyshev'"),
+    ({"closed_loop": True, "references": "zv;chebyshev"}, "reference 'chebyshev'"),
+    ({"closed_loop": True, "references": "zv;"}, "--reference = 'zv;'"),
+    ({"closed_loop": True, "references": ["zv"], "alpha": 0.1}, "--alpha, --mintime-modes"),
     ({"closed_loop": True, "law": "I"}, "--law = 'I'"),
     ({"closed_loop": True, "level": 1.0}, "--level: open-loop options"),
     ({"closed_loop": True, "model": "exact"}, "--model = 'exact'"),
@@ -137,7 +139,7 @@ def test_bad_options_are_one_line_errors(kw, match):
 
 
 def test_command_line(capsys, tmp_path):
-    argv = ["compare", str(TAMU), "--closed-loop", "--draws", "3", "--references", "ei",
+    argv = ["compare", str(TAMU), "--closed-loop", "--draws", "3", "--reference", "ei",
             "--modes", "2", "--elements", "6", "--duration", "9", "--workers", "1",
             "--save", str(tmp_path / "c")]
     assert main(argv) == 0

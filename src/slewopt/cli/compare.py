@@ -11,6 +11,7 @@ from slewopt.jobs.comparison import compare
 from slewopt.jobs.loop_comparison import LOOP_LAWS
 from slewopt.model import DEFAULT_ELEMENTS, MODEL_KINDS
 from slewopt.progress import Reporter
+from slewopt.references.spec import SPEC_HELP
 
 __all__ = ["register", "run"]
 
@@ -67,8 +68,10 @@ def register(sub) -> None:
                    help="with --tuned: population per free gain (default 4)")
     g.add_argument("--generations", type=int, default=None,
                    help="with --tuned: generations of the search (default 8)")
-    g.add_argument("--references", default=None, metavar="A,B,...",
-                   help="a subset of the catalogue, comma-separated (default all 8)")
+    g.add_argument("--reference", action="append", default=None, metavar="SPEC",
+                   dest="references",
+                   help="fly this reference instead of the catalogue (repeat for several, in "
+                   "order): " + SPEC_HELP)
     g.add_argument("--duration", type=float, default=None, metavar="S",
                    help="length of every run [s] (default experiment.duration)")
     g.add_argument("--workers", type=int, default=None, metavar="N",

@@ -7,6 +7,7 @@ import sys
 from slewopt.cli.common import add_problem_argument, dumps, load
 from slewopt.design.search import OBJECTIVES
 from slewopt.jobs.tuning import TUNE_LAWS, tune
+from slewopt.references.spec import SPEC_HELP
 
 __all__ = ["register", "run"]
 
@@ -41,6 +42,11 @@ def register(sub) -> None:
                    help="upper bound of g2, torque unit per rad/s (default: 5x the torque limit)")
     p.add_argument("--tune-g3", action="store_true",
                    help="also search g3 (dimensionless) in [-3.5, 4]")
+    p.add_argument("--reference", default=None, metavar="SPEC",
+                   help="laws II and exact: the reference flown (default torque-shaped); "
+                   "torque-shaped and versine keep their alpha knob (--alpha, --tune-alpha), "
+                   "any other is flown as designed and only the gains are searched: "
+                   + SPEC_HELP)
     p.add_argument("--alpha", type=float, default=None,
                    help="laws II and exact: the reference's alpha (default: the problem's)")
     p.add_argument("--ref-umax", type=float, default=None, metavar="U",
@@ -136,7 +142,8 @@ def run(args) -> int:
                   chance=args.chance, draws=args.draws, duration=args.duration,
                   seed=args.seed, modes=args.modes, elements=args.elements,
                   damping=args.damping, popsize=args.popsize, generations=args.generations,
-                  ideal=args.ideal, gains=args.gains, progress=progress)
+                  ideal=args.ideal, gains=args.gains, reference=args.reference,
+                  progress=progress)
     if args.save:
         result.save(args.save)
     if args.plot:

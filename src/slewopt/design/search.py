@@ -40,10 +40,12 @@ from slewopt.loop.plant import FrictionPlant
 from slewopt.loop.simulate import LoopConfig, SimulationHistory, simulate_loop
 from slewopt.model.modal import ModalModel
 from slewopt.references.torque_shaped import TorqueShapedProfile
+from slewopt.references.versine import VersineProfile
 
 __all__ = [
     "ALL_AS_VALIDATED",
     "OBJECTIVES",
+    "SHAPE_FAMILIES",
     "Constraints",
     "GainBox",
     "SearchResult",
@@ -86,9 +88,14 @@ _NEEDS_SHAPE = ("maneuver_time", "mu_max")
 _NEEDS_ROBUST = ("robust_settling_time", "robust_overshoot")
 
 
+SHAPE_FAMILIES = ("torque-shaped", "versine")
+"""The reference families with a shape knob ``(alpha, u_max)`` a search can tune."""
+
+
 @dataclass(frozen=True)
 class ShapeFamily:
-    """Law II's torque-shaped rigid references (Eqs 12-16) for one slew, any ``(alpha, u_max)``.
+    """Law II's torque-shaped rigid references (Eqs 12-16) for one slew, any ``(alpha, u_max)``
+    (or, with ``family="versine"``, the versine-blended bang-bangs of the same two knobs).
 
     Attributes
     ----------
@@ -107,6 +114,9 @@ class ShapeFamily:
     model : ModalModel or None
         The flexible model whose open-loop response is ``()_r`` of Eq 22 (the paper's Eqs 5,
         as Fig 7 uses); ``None``: the plant the candidates are flown on.
+    family : str
+        ``"torque-shaped"`` (:class:`~slewopt.references.torque_shaped.TorqueShapedProfile`)
+        or ``"versine"`` (:class:`~slewopt.references.versine.VersineProfile`).
     """
 
     angle: float
@@ -117,17 +127,21 @@ class ShapeFamily:
     u_ref: float = 1.0
     mu_rate: float = MU_RATE
     model: ModalModel | None = None
+    family: str = "torque-shaped"
 
     def __post_init__(self) -> None:
+        if self.family not in SHAPE_FAMILIES:
+            raise ValueError(f"family = {self.family!r}: must be one of "
+                             f"{', '.join(SHAPE_FAMILIES)}")
         mu_times(1.0, self.mu_rate)  # validates the rate
         if not (np.isfinite(self.beam_inertia) and self.beam_inertia >= 0):
             raise ValueError(f"beam_inertia = {self.beam_inertia!r}: must be >= 0")
         self.profile(self.alpha, self.u_ref)  # validates angle, inertia, alpha, u_ref
 
-    def profile(self, alpha: float, u_ref: float) -> TorqueShapedProfile:
+    def profile(self, alpha: float, u_ref: float) -> TorqueShapedProfile | VersineProfile:
         """The rigid profile of one shape."""
-        return TorqueShapedProfile(self.angle, float(u_ref), self.inertia, float(alpha),
-                                   self.start)
+        make = TorqueShapedProfile if self.family == "torque-shaped" else VersineProfile
+        return make(self.angle, float(u_ref), self.inertia, float(alpha), self.start)
 
     def references(self, shapes: np.ndarray) -> ReferenceBatch:
         """One reference per row ``[alpha, u_ref]``."""

@@ -25,6 +25,7 @@ from slewopt.model import build_model, truncate
 from slewopt.model.modal import ModalModel
 from slewopt.problem.spec import Problem
 from slewopt.references.profile import Profile
+from slewopt.references.versine import VersineProfile
 from slewopt.sweep.stats import QuantileEstimate, quantile_interval, wilson
 
 __all__ = ["NO_CONSTRAINTS", "DrawnPlants", "Validation", "draw_plants", "draw_problems",
@@ -185,17 +186,27 @@ def validate_design(problem: Problem, law: str, gains: np.ndarray, *, draws: int
                     seed: int = 0, n_flexible: int = 6, n_elements: int = 12,
                     constraints: Constraints | None = None, alpha: float | None = None,
                     u_ref: float | None = None, duration: float | None = None,
-                    profile: Profile | None = None, flexible: Profile | None = None
-                    ) -> Validation:
+                    profile: Profile | None = None, flexible: Profile | None = None,
+                    family: str = "torque-shaped") -> Validation:
     """Fly ``gains`` (SI ``[g1, g2, g3]``) with ``law`` on ``draws`` perturbed plants.
 
     ``alpha`` and ``u_ref`` set law II's torque-shaped reference (default: the problem's alpha
-    and torque limit); ``profile`` / ``flexible`` fly another reference instead (see
+    and torque limit), or with ``family="versine"`` the versine one; ``profile`` /
+    ``flexible`` fly another reference instead (see
     :func:`~slewopt.loop.experiment.make_reference`). The actuator always saturates at the
     problem's torque limit.
     """
     drawn = draw_plants(problem, draws, seed, n_flexible=n_flexible, n_elements=n_elements)
     config = loop_config(problem, seed=seed, duration=duration)
+    if family == "versine" and profile is None:
+        m = problem.maneuver
+        a = m.alpha if alpha is None else alpha
+        u = m.torque_limit if u_ref is None else u_ref
+        profile = VersineProfile(m.angle, u, problem.design_inertia, a, m.start)
+        flexible = VersineProfile(m.angle, u, drawn.nominal.model.rigid_inertia, a, m.start)
+        alpha = u_ref = None
+    elif family not in ("torque-shaped", "versine"):
+        raise ValueError(f"family = {family!r}: must be 'torque-shaped' or 'versine'")
     ref = make_reference(problem, drawn.nominal, law, config, alpha=alpha, u_max=u_ref,
                          profile=profile, flexible=flexible)
     return fly_validation(problem, drawn, ref, gains, config, constraints)

@@ -134,7 +134,8 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         Fly every reference (:data:`~slewopt.jobs.loop_comparison.CATALOGUE`) in the
         problem's realistic loop, nominal and over ``draws`` fresh plant draws
         (:func:`~slewopt.jobs.loop_comparison.compare_closed_loop`); the options below are
-        for it alone. ``modes`` then defaults to 6, ``mintime_modes`` must be >= 1.
+        for it alone. ``modes`` then defaults to 6; ``alpha`` and ``mintime_modes`` shape
+        the default catalogue.
     law : str
         ``"II"`` (the rigid reference) or ``"exact"`` (Eq 20).
     gains : str or sequence of float, optional
@@ -151,7 +152,9 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     fleet : int
         With ``tuned``: the search fleet's size.
     references : sequence of str or str, optional
-        A subset of the catalogue (names, or a comma-separated text), in the order given.
+        The references to fly instead of the catalogue, in the order given: reference specs
+        (:mod:`slewopt.references.spec`, as ``slewopt.reference`` and ``simulate
+        --reference`` take them), a sequence or one text with ``;`` between specs.
     duration : float, optional
         Length of every run [s] (default ``experiment.duration``).
     popsize, generations : int, optional
@@ -172,7 +175,7 @@ def compare(problem: Problem | str | os.PathLike, *, modes: int | None = None,
     loop_only = [f for f, on in (("--law", law != "II"), ("--gains", gains is not None),
                                  ("--tuned", tuned), ("--draws", draws != 1000),
                                  ("--seed", seed != 0), ("--fleet", fleet != 32),
-                                 ("--references", references is not None),
+                                 ("--reference", references is not None),
                                  ("--duration", duration is not None),
                                  ("--popsize", popsize is not None),
                                  ("--generations", generations is not None),

@@ -40,84 +40,71 @@ from slewopt.jobs.checks import (
     stable_gains,
 )
 from slewopt.jobs.inputs import gains_display, with_damping
-from slewopt.jobs.timescales import time_scales
+from slewopt.jobs.reference import CLOSED_LOOP_REFERENCES, build_reference
 from slewopt.jobs.tuning_parts import constraints_from, val_problem_and_constraints
 from slewopt.loop.experiment import loop_config
-from slewopt.model import build_model, modal_model, truncate
+from slewopt.model import modal_model
 from slewopt.model.modal import ModalModel
-from slewopt.ocp.solve import solve_min_time
 from slewopt.problem.readout import readout
-from slewopt.problem.spec import LumpedStructure, Problem
+from slewopt.problem.spec import Problem
 from slewopt.problem.units import to_display
-from slewopt.references.catalog import standard_profiles
-from slewopt.references.shapers import ShapedProfile
-from slewopt.references.torque_shaped import BangBangProfile, TorqueShapedProfile
-from slewopt.references.versine import VersineProfile
+from slewopt.references.spec import SPEC_HELP, parse_reference_spec
 from slewopt.results import JobResult, text_table
 
 __all__ = ["CATALOGUE", "LOOP_LAWS", "ClosedLoopComparison", "catalogue_cases",
-           "compare_closed_loop"]
+           "catalogue_specs", "compare_closed_loop"]
 
-CATALOGUE = ("torque-shaped", "bang-bang", "versine", "zv", "zvd", "zvdd", "ei", "mintime")
-"""The references of the closed-loop comparison, in its order."""
+CATALOGUE = CLOSED_LOOP_REFERENCES
+"""The references of the closed-loop comparison, in its order (torque-shaped, bang-bang,
+versine, zv, zvd, zvdd, ei, mintime)."""
 
 LOOP_LAWS = ("II", "exact")
-
-_SHAPERS = {"zv": "bang-bang+ZV", "zvd": "bang-bang+ZVD", "zvdd": "bang-bang+ZVDD",
-            "ei": "bang-bang+EI"}
 
 _STATS = ("settling_time", "overshoot", "peak_root_moment", "residual_energy",
           "saturation_time")
 
 
-def catalogue_cases(problem: Problem, design: ModalModel,
-                    exact_model: ModalModel, names: Sequence[str],
-                    *, alpha: float | None = None, mintime_modes: int = 2, model: str = "fe",
-                    elements: int = 12) -> tuple[list[ReferenceCase], list[str]]:
-    """The references ``names`` (of :data:`CATALOGUE`) as ``compare`` designs them, each with
-    the profile of Eq 20's reference on ``exact_model`` (its rigid inertia); and notes on any
-    left out (a minimum-time slew that could not be certified)."""
-    m = problem.maneuver
-    a = m.alpha if alpha is None else alpha
-    std = {p.name: p for p in standard_profiles(problem, design, alpha=alpha)}
-    j = exact_model.model.rigid_inertia
-    bang_j = BangBangProfile(m.angle, m.torque_limit, j, m.start)
-    flex = {"torque-shaped": TorqueShapedProfile(m.angle, m.torque_limit, j, a, m.start),
-            "bang-bang": bang_j, "versine": VersineProfile(m.angle, m.torque_limit, j, a, m.start)}
+def catalogue_specs(alpha: float | None = None, mintime_modes: int = 2) -> list[str]:
+    """The specs of the default comparison: :data:`CATALOGUE` with ``alpha`` on the
+    torque-shaped and versine references and ``mintime_modes`` on the minimum-time one
+    (-1: left out)."""
+    out = []
+    for name in CATALOGUE:
+        if name in ("torque-shaped", "versine") and alpha is not None:
+            out.append(f"{name}:alpha={alpha:g}")
+        elif name == "mintime":
+            if mintime_modes >= 1:
+                out.append("mintime" if mintime_modes == 2 else f"mintime:modes={mintime_modes}")
+        else:
+            out.append(name)
+    return out
+
+
+def catalogue_cases(problem: Problem, design: ModalModel, specs: Sequence[str], *,
+                    elements: int = 12, optional_solved: bool = False,
+                    progress: Callable[[str], None] | None = None
+                    ) -> tuple[list[ReferenceCase], list[str]]:
+    """Every spec built as ``slewopt.reference`` builds it
+    (:func:`~slewopt.jobs.reference.build_reference` on the design model ``design``): its
+    rigid profile (law II) and flexible one (Eq 20), named by its canonical spec; and notes on
+    the solved references left out when ``optional_solved`` (an uncertified solve: refused
+    otherwise)."""
     cases, notes = [], []
-    opt_case = None
-    for name in names:
-        if name == "mintime":
-            if opt_case is None:
-                opt_case = _mintime_case(problem, mintime_modes, model, elements, notes)
-            if opt_case is not None:
-                cases.append(dataclasses.replace(opt_case, name="mintime"))
-            continue
-        key = _SHAPERS.get(name, name)
-        prof = std[key]
-        f = flex.get(name)
-        if f is None:  # an input-shaped bang-bang: the same shaper on the model's bang-bang
-            f = ShapedProfile(bang_j, prof.shaper)
-        cases.append(ReferenceCase(name, prof, f))
+    built: dict[str, ReferenceCase] = {}
+    for text in specs:
+        spec = parse_reference_spec(text)
+        if spec.text not in built:
+            try:
+                ref = build_reference(problem, spec, design, elements=elements,
+                                      progress=progress)
+            except ValueError as exc:
+                if not (optional_solved and spec.name == "mintime"):
+                    raise
+                notes.append(f"{spec.text} left out: {exc}")
+                continue
+            built[spec.text] = ReferenceCase(spec.text, ref.rigid, ref.flexible)
+        cases.append(built[spec.text])
     return cases, notes
-
-
-
-def _mintime_case(problem, k, model, elements, notes) -> ReferenceCase | None:
-    m = problem.maneuver
-    small = modal_model(problem, k, model, elements)
-    trouble = time_scales(small, m.angle, m.torque_limit).problem(
-        "--mintime-modes",
-        model_hint=model != "exact" and not isinstance(problem.structure, LumpedStructure))
-    if trouble:
-        notes.append(f"mintime ({k} modes) left out: {trouble}")
-        return None
-    opt = solve_min_time(small, m.start, m.angle, m.torque_limit)
-    if not opt.certified:
-        notes.append(f"mintime ({k} modes) not certified, left out: {'; '.join(opt.reasons)}")
-        return None
-    prof = opt.profile()
-    return ReferenceCase("mintime", prof, prof)  # designed with the model's own inertia
 
 
 class ClosedLoopComparison(JobResult):
@@ -223,17 +210,22 @@ class ClosedLoopComparison(JobResult):
         return plot_closed_loop_comparison(d, self.arrays, file)
 
 
-def _check_names(references: Sequence[str] | None) -> list[str]:
+def _check_specs(references, alpha, mintime_modes) -> tuple[list[str], bool]:
+    """The specs to fly and whether they are the default catalogue."""
     if references is None:
-        return list(CATALOGUE)
-    if isinstance(references, str):
-        references = [r.strip() for r in references.split(",") if r.strip()]
-    names = list(references)
-    bad = [n for n in names if n not in CATALOGUE]
-    if bad or not names:
-        raise ValueError(f"--references = {','.join(map(str, names))!r}: each must be one of "
-                         f"{', '.join(CATALOGUE)}")
-    return names
+        return catalogue_specs(alpha, mintime_modes), True
+    if alpha is not None or mintime_modes != 2:
+        raise ValueError("--alpha, --mintime-modes: shape the default catalogue; with "
+                         "--reference give them in the spec (torque-shaped:alpha=A, "
+                         "mintime:modes=N)")
+    specs = [r.strip() for r in references.split(";")] if isinstance(references, str) else [
+        str(r).strip() for r in references]
+    if not specs or any(not t for t in specs):
+        raise ValueError(f"--reference = {references!r}: give one or more specs "
+                         f"({SPEC_HELP})")
+    for t in specs:
+        parse_reference_spec(t)  # a bad spec: its one-line error
+    return specs, False
 
 
 def compare_closed_loop(prob: Problem, *, law: str = "II", gains=None, tuned: bool = False,
@@ -255,12 +247,15 @@ def compare_closed_loop(prob: Problem, *, law: str = "II", gains=None, tuned: bo
     if model != "fe":
         raise ValueError(f"--model = {model!r}: with --closed-loop the plant draws are "
                          "finite-element models; use --model fe (the default)")
-    names = _check_names(references)
+    specs, default = _check_specs(references, alpha, mintime_modes)
     elements = check_elements(12 if elements is None else elements)
     draws = check_draws(draws)
     seed = check_int(seed, "--seed", 0)
     workers = check_int(workers, "--workers", 1, 64)
-    mintime_modes = check_int(mintime_modes, "--mintime-modes", 1)
+    mintime_modes = check_int(mintime_modes, "--mintime-modes", -1)
+    if mintime_modes == 0:
+        raise ValueError("--mintime-modes = 0: the minimum-time reference needs >= 1 mode "
+                         "(-1 leaves it out)")
     if alpha is not None and not 0 <= alpha <= 0.25:
         raise ValueError(f"--alpha = {alpha:g}: must be in [0, 0.25]")
     if duration is not None:
@@ -299,9 +294,9 @@ def compare_closed_loop(prob: Problem, *, law: str = "II", gains=None, tuned: bo
     say(f"models: rigid + {modes} modes ({elements} elements per beam)")
     design = modal_model(prob, modes, "fe", elements)  # the shapers' model: the undamped one
     nominal = modal_model(plant, modes, "fe", elements)  # the nominal plant (simulate's)
-    cases, notes = catalogue_cases(prob, design, truncate(build_model(plant, elements), modes),
-                                   names, alpha=alpha, mintime_modes=mintime_modes,
-                                   elements=elements)
+    say(f"references: {', '.join(specs)}")
+    cases, notes = catalogue_cases(prob, design, specs, elements=elements,
+                                   optional_solved=default, progress=progress)
     if not cases:
         raise ValueError("no reference left to fly: " + "; ".join(notes))
     say(f"{draws} fresh plant draws of [uncertainty]")

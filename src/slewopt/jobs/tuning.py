@@ -51,6 +51,7 @@ from slewopt.jobs.tuning_parts import (
     fleet_options,
     interval_lines,
     q_label,
+    reference_options,
     refuse_renamed,
     shape_options,
     side_by_side,
@@ -97,9 +98,13 @@ class ValidationReport(JobResult):
         head = (f"{d['problem']}: law {d['law']} validated over plant draws (seed {d['seed']}, "
                 f"damping {d['validation_damping_ratio']:g})")
         lines = [head, f"  gains          {g[0]:.1f}, {g[1]:.1f}, {g[2]:.2f} ({u['gains']})"]
+        ref = d.get("reference")
         if d["alpha"] is not None:
-            lines.append(f"  reference      alpha {d['alpha']:.4f}, u_max {d['u_max']:.1f} "
-                         f"{u['u_max']}")
+            fam = "" if ref is None or ref.startswith("torque-shaped") else "versine "
+            lines.append(f"  reference      {fam}alpha {d['alpha']:.4f}, u_max "
+                         f"{d['u_max']:.1f} {u['u_max']}")
+        elif ref is not None:
+            lines.append(f"  reference      {ref} (flown as designed)")
         c = d["constraints"]
         lines.append("  constraints    " + (", ".join(f"{k} <= {v:g}" for k, v in c.items())
                                             if c else "none given"))
@@ -161,14 +166,24 @@ class Tuning(JobResult):
         lines = [f"{d['problem']}: law {d['law']} {what} ({sims}, {d['seconds']:.1f} s)",
                  f"  gains          {g[0]:.1f}, {g[1]:.1f}, {g[2]:.2f} ({u['gains']})"]
         if d["alpha"] is not None and "maneuver_time_s" not in mt:  # the exact law
-            lines.append(f"  reference      alpha {d['alpha']:.4f}, u_max {d['u_max']:.1f} "
+            fam = d.get("reference_family")
+            lines.append(f"  reference      {f'{fam} ' if fam else ''}alpha {d['alpha']:.4f}, "
+                         f"u_max {d['u_max']:.1f} "
                          f"{u['u_max']} (Eq 20: the design model's flexible response)")
         elif d["alpha"] is not None:
             mu, mu_u = (mt["mu_max_deg_s"], "deg/s") if "mu_max_deg_s" in mt else (
                 mt["mu_max"], u.get("mu_max", ""))
-            lines.append(f"  reference      alpha {d['alpha']:.4f}, u_max {d['u_max']:.1f} "
+            fam = d.get("reference_family")
+            lines.append(f"  reference      {f'{fam} ' if fam else ''}alpha {d['alpha']:.4f}, "
+                         f"u_max {d['u_max']:.1f} "
                          f"{u['u_max']}, t_f {mt['maneuver_time_s']:.3f} s, max mu "
                          f"{mu:.3f} {mu_u}")
+        elif d.get("reference_tf_s") is not None:
+            mu = ("" if not ({"mu_max_deg_s", "mu_max"} & set(mt)) else
+                  f", max mu {mt.get('mu_max_deg_s', mt.get('mu_max')):.3f} "
+                  f"{'deg/s' if 'mu_max_deg_s' in mt else u.get('mu_max', '')}")
+            lines.append(f"  reference      {d['reference']}, t_f {d['reference_tf_s']:.3f} s"
+                         f"{mu} (flown as designed; gains only)")
         over, over_u = coordinate(mt, "overshoot", u)
         settle = mt["settling_time_s"]
         settle = ("not settled in the run" if settle >= d["duration_s"]
@@ -257,6 +272,7 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
          modes: int | None = None,
          elements: int = 12, damping: float | None = None, popsize: int | None = None,
          generations: int | None = None, ideal: bool = False, gains: Pair | None = None,
+         reference: str | None = None,
          progress: Callable[[str], None] | None = None, **renamed) -> Tuning:
     """Tune law I or II inside the stable region and validate the winner (``slewopt tune``).
 
@@ -333,6 +349,12 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
         Search in the ideal setting (the validation is always realistic).
     gains : str or sequence of float, optional
         Skip the search: evaluate and validate these gains (problem units).
+    reference : str, optional
+        Laws II and exact: the reference flown, a spec of :mod:`slewopt.references.spec`
+        (default ``torque-shaped``, the problem's alpha and torque limit). The torque-shaped
+        and versine families keep their shape knob (``alpha`` in the spec or ``--alpha``,
+        ``--tune-alpha``, ``--tune-umax``, ``--max-mu``); any other reference is flown as
+        designed (gains only; its max mu of Eq 22 is reported).
     progress : callable, optional
         Called with a line of progress per generation and stage (e.g. print to stderr).
     **renamed
@@ -353,15 +375,31 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
     u = prob.units
     k = 1.0 / to_display(1.0, u.torque)
     umax_limit = prob.maneuver.torque_limit
-    a_ref, u_ref, u_rng = shape_options(law, prob, k, alpha, ref_umax, tune_alpha, tune_umax,
-                                        ref_umax_range, max_mu)
+    elements = check_elements(elements)
+    modes = fit_modes(prob, modes, 6, elements)
+    family, alpha, ref_umax, fixed, ref_text = reference_options(
+        reference, law, base, modes, elements, alpha, ref_umax)
+    if fixed is not None:
+        knobs = [f for f, on in (("--tune-alpha", tune_alpha), ("--tune-umax", tune_umax),
+                                 ("--ref-umax-range", ref_umax_range is not None),
+                                 ("--max-mu", max_mu is not None)) if on]
+        if knobs:
+            raise ValueError(f"{', '.join(knobs)}: only for the torque-shaped and versine "
+                             f"references; --reference = {ref_text!r} is flown as designed "
+                             "(gains only)")
+        if law == "II" and prob.tuning.max_mu is not None and not no_constraints:
+            raise ValueError(f"[tuning] max_mu: constrains the torque-shaped and versine "
+                             f"references' search; --reference = {ref_text!r} has no shape "
+                             "to tune (use --no-constraints or another problem file)")
+        a_ref = u_ref = u_rng = None
+    else:
+        a_ref, u_ref, u_rng = shape_options(law, prob, k, alpha, ref_umax, tune_alpha,
+                                            tune_umax, ref_umax_range, max_mu)
     if worst_case and not robust:
         raise ValueError("--worst-case: only with --robust")
     fleet, quantile, chance = fleet_options(fleet, quantile, chance, robust=robust)
     popsize = (4 if fleet else 16) if popsize is None else popsize
     generations = (8 if fleet else 15) if generations is None else generations
-    elements = check_elements(elements)
-    modes = fit_modes(prob, modes, 6, elements)
     draws = check_draws(draws)
     seed = check_int(seed, "--seed", 0)
     popsize = check_int(popsize, "--popsize", 2, MAX_POPSIZE)
@@ -400,7 +438,7 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
         say(f"drawing a fleet of {fleet} plants (quantile {quantile:g}, chance {chance:g})")
     case = tuning_case(prob, law, modes, elements, seed, duration, a_ref, u_ref, ideal=ideal,
                        robust=robust, model_problem=base, fleet=fleet, quantile=quantile,
-                       chance=chance)
+                       chance=chance, family=family, fixed=fixed)
     if gains is not None:
         gd = gains_display(gains, law)
         stable_gains(gd, "--gains", u.torque)
@@ -415,12 +453,21 @@ def tune(problem: Problem | str | os.PathLike, law: str = "II", *,
                                                              float(res.shape[1]))
     val = validate_design(realistic, law, res.gains, draws=draws, seed=seed, n_flexible=modes,
                           n_elements=elements, constraints=vcons, alpha=a_win, u_ref=u_win,
-                          duration=duration)
+                          duration=duration, family=family or "torque-shaped",
+                          **({} if fixed is None else fixed.run_kwargs()))
     n_plants = 1 + len(case.robust_plants) + (fleet or 0)
     d = tuning_report(prob, law, objective, res, val, n_plants, realistic.structure.damping_ratio,
                       quantile=quantile or 0.95)
-    if law == "exact":
+    if law == "exact" and fixed is None:
         d.update(alpha=a_ref, u_max=u_ref * to_display(1.0, u.torque))
+    d["reference"] = ref_text
+    if family not in (None, "torque-shaped"):
+        d["reference_family"] = family
+    if fixed is not None:
+        d["reference_tf_s"] = fixed.tf
+        if law == "II" and res.gains[1] > 0:
+            r = readout(prob)
+            d["metrics"][r.key("mu_max", "deg_s")] = float(r.pos(fixed.mu(res.gains)[2]))
     d.update(given_gains=gains is not None, seed=seed, modes=modes, elements=elements,
              duration_s=duration if duration is not None else prob.experiment.duration,
              gain_scale=to_display(1.0, u.torque),
@@ -446,7 +493,7 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
              max_overshoot: float | None = None, max_settling: float | None = None,
              max_saturation: float | None = None, no_constraints: bool = False,
              duration: float | None = None, damping: float | None = None,
-             **renamed) -> ValidationReport:
+             reference: str | None = None, **renamed) -> ValidationReport:
     """Fly a design over Monte Carlo plant draws of ``[uncertainty]`` in the realistic loop.
 
     The same validation ``slewopt tune`` runs on its winner (``tune(...).data["validation"]``
@@ -486,6 +533,9 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         Length of every run [s] (default: ``experiment.duration``).
     damping : float, optional
         Modal damping (default: ``experiment.damping_ratio``).
+    reference : str, optional
+        For given gains: the reference flown, a spec of :mod:`slewopt.references.spec`
+        (default torque-shaped; a :class:`Tuning` carries its own).
     **renamed
         The old spelling ``umax`` is refused with the new one (``ref_umax``).
 
@@ -499,9 +549,11 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
     refuse_rate_limit(base, "validate")
     u = base.units
     k = 1.0 / to_display(1.0, u.torque)
+    elements = check_elements(elements)
+    modes = fit_modes(base, modes, 6, elements)
     if isinstance(design, Tuning):
-        if alpha is not None or ref_umax is not None:
-            raise ValueError("alpha, ref_umax: a Tuning carries its own reference shape")
+        if alpha is not None or ref_umax is not None or reference is not None:
+            raise ValueError("alpha, ref_umax, reference: a Tuning carries its own reference")
         dlaw = design.data["law"]
         if law is not None and law != dlaw:
             raise ValueError(f"law = {law!r}: the design was tuned for law {dlaw}")
@@ -509,6 +561,8 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         g = np.asarray(design.arrays["winner"], float)
         a_win = design.data["alpha"]
         u_win = None if design.data["u_max"] is None else design.data["u_max"] * k
+        family, _, _, fixed, ref_text = reference_options(
+            design.data.get("reference"), law, base, modes, elements, None, None)
     else:
         law = "II" if law is None else law
         if law not in TUNE_LAWS:
@@ -516,12 +570,14 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
         gd = gains_display(design, law, flag="design")
         stable_gains(gd, "design", u.torque)
         g = np.array(gains_si(design, law, u.torque, flag="design"))
-        a_win, u_win, _ = shape_options(law, base, k, alpha, ref_umax, False, False, None,
-                                        None)
+        family, alpha, ref_umax, fixed, ref_text = reference_options(
+            reference, law, base, modes, elements, alpha, ref_umax)
+        a_win, u_win = None, None
+        if fixed is None:
+            a_win, u_win, _ = shape_options(law, base, k, alpha, ref_umax, False, False, None,
+                                            None)
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"--duration = {duration:g}: must be a finite number > 0 [s]")
-    elements = check_elements(elements)
-    modes = fit_modes(base, modes, 6, elements)
     draws = check_draws(draws)
     seed = check_int(seed, "--seed", 0)
     cons = constraints_from(base, law, max_overshoot=max_overshoot, max_settling=max_settling,
@@ -530,9 +586,11 @@ def validate(problem: Problem | str | os.PathLike, design: Tuning | Pair, *,
     realistic, vcons = val_problem_and_constraints(base, law, damping, cons)
     val = validate_design(realistic, law, g, draws=draws, seed=seed, n_flexible=modes,
                           n_elements=elements, constraints=vcons, alpha=a_win, u_ref=u_win,
-                          duration=duration)
+                          duration=duration, family=family or "torque-shaped",
+                          **({} if fixed is None else fixed.run_kwargs()))
     gs = to_display(1.0, u.torque)
     d = {"problem": base.name, "law": law, "gains": [g[0] * gs, g[1] * gs, g[2]],
+         "reference": ref_text,
          "alpha": a_win, "u_max": None if u_win is None else u_win * gs, "seed": seed,
          "modes": modes, "elements": elements,
          "validation_damping_ratio": realistic.structure.damping_ratio,

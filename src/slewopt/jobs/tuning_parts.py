@@ -20,6 +20,8 @@ from slewopt.loop.plant import FrictionPlant
 from slewopt.model import build_model, truncate
 from slewopt.problem.readout import Readout, readout
 from slewopt.problem.units import to_display
+from slewopt.references.torque_shaped import TorqueShapedProfile
+from slewopt.references.versine import VersineProfile
 
 __all__ = [
     "RENAMED",
@@ -27,9 +29,11 @@ __all__ = [
     "constraint_dict",
     "constraints_from",
     "coordinate",
+    "family_profiles",
     "fleet_dict",
     "fleet_options",
     "q_label",
+    "reference_options",
     "refuse_renamed",
     "shape_options",
     "side_by_side",
@@ -163,22 +167,33 @@ def fleet_options(fleet, quantile, chance, *, robust: bool):
 
 
 def tuning_case(problem, law, modes, elements, seed, duration, alpha, u_ref, *, ideal, robust,
-                model_problem, fleet=None, quantile=0.95, chance=None) -> TuningCase:
+                model_problem, fleet=None, quantile=0.95, chance=None,
+                family: str = "torque-shaped", fixed=None) -> TuningCase:
     """The nominal plant, loop and reference a candidate is flown on (and the corners, or a
     fleet of ``fleet`` plant draws from the seed's fleet stream); mu of Eq 22 on
-    ``model_problem``'s structure, the paper's model (as for Fig 7)."""
+    ``model_problem``'s structure, the paper's model (as for Fig 7).
+
+    ``family``: the shape family of ``(alpha, u_ref)`` (torque-shaped or versine); ``fixed``:
+    a built reference (:class:`~slewopt.jobs.reference.SlewReference`) flown as it is
+    instead (no shape knob)."""
     modal = truncate(build_model(problem, elements), modes)
     config = loop_config(problem, ideal=ideal, seed=seed, duration=duration)
     e = problem.experiment
     plant = FrictionPlant(modal, 0.0 if ideal else e.friction_coulomb,
                           0.0 if ideal else e.friction_viscous)
     m = problem.maneuver
-    ref = make_reference(problem, modal, law, config, alpha=alpha, u_max=u_ref)
     shape = None
-    if law == "II":
+    if fixed is not None:
+        ref = make_reference(problem, modal, law, config, **fixed.run_kwargs())
+    elif family != "torque-shaped":
+        ref = make_reference(problem, modal, law, config,
+                             **family_profiles(problem, family, alpha, u_ref, modal))
+    else:
+        ref = make_reference(problem, modal, law, config, alpha=alpha, u_max=u_ref)
+    if law == "II" and fixed is None:
         paper = truncate(build_model(model_problem, elements), modes)
         shape = ShapeFamily(m.angle, problem.design_inertia, m.start, problem.beam_inertia,
-                            alpha, u_ref, model=paper)
+                            alpha, u_ref, model=paper, family=family)
     corners: list[FrictionPlant] = []
     if robust:
         corners = [perturbed_plant(problem, f, elements, modes, ideal=ideal)
@@ -188,6 +203,48 @@ def tuning_case(problem, law, modes, elements, seed, duration, alpha, u_ref, *, 
         quantile=quantile, chance=chance)
     return TuningCase(plant, config, ref, modal.rest_state(m.start), m.start, m.final,
                       shape=shape, robust_plants=tuple(corners), fleet=drawn)
+
+
+def family_profiles(problem, family: str, alpha: float, u_ref: float, modal) -> dict:
+    """``profile`` (law II: the design inertia) and ``flexible`` (Eq 20: ``modal``'s rigid
+    inertia) of a shape family's reference, as :func:`make_reference` takes them."""
+    make = TorqueShapedProfile if family == "torque-shaped" else VersineProfile
+    m = problem.maneuver
+    return {"profile": make(m.angle, u_ref, problem.design_inertia, alpha, m.start),
+            "flexible": make(m.angle, u_ref, modal.model.rigid_inertia, alpha, m.start)}
+
+
+def reference_options(reference, law, base, modes, elements, alpha, ref_umax):
+    """A tune / validate ``--reference`` spec as ``(family, alpha, ref_umax, fixed, text)``:
+    the torque-shaped and versine families (their knobs merged with ``--alpha`` and
+    ``--ref-umax``, never both), or any other reference built on the design model (``fixed``,
+    a :class:`~slewopt.jobs.reference.SlewReference`; no shape knob); ``text`` its canonical
+    spec (``None`` for law I, which flies none)."""
+    from slewopt.jobs.reference import build_reference
+    from slewopt.model import modal_model
+    from slewopt.references.spec import parse_reference_spec
+
+    if reference is None:
+        return "torque-shaped", alpha, ref_umax, None, None if law == "I" else "torque-shaped"
+    spec = parse_reference_spec(reference)
+    if law == "I":
+        raise ValueError(f"--reference = {spec.text!r}: law I regulates to a fixed point and "
+                         "flies no reference; use --law II or exact")
+    if spec.name in ("torque-shaped", "versine"):
+        a, u = spec.get("alpha"), spec.get("umax")
+        both = [f for f, x, y in (("--alpha", a, alpha), ("--ref-umax", u, ref_umax))
+                if x is not None and y is not None]
+        if both:
+            raise ValueError(f"--reference = {spec.text!r} and {both[0]}: give the reference's "
+                             "shape once (in the spec or by the flag)")
+        return (spec.name, alpha if a is None else a, ref_umax if u is None else u, None,
+                spec.text)
+    given = [f for f, v in (("--alpha", alpha), ("--ref-umax", ref_umax)) if v is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)}: shape the torque-shaped and versine references; "
+                         f"--reference = {spec.text!r} has no such knob")
+    design = modal_model(base, modes, "fe", elements)
+    return None, None, None, build_reference(base, spec, design, elements=elements), spec.text
 
 
 def validation_dict(val: Validation, r: Readout, q: float = 0.95, level: float = 0.95) -> dict:
