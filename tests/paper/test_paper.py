@@ -124,3 +124,24 @@ def test_paper_refuses_a_lumped_problem_and_a_file_as_folder(tmp_path, capsys):
     f.write_text("x")
     assert main(["paper", "--out", str(f), "--quick"]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_beyond_the_paper_is_compare_closed_loop_tuned(quick_run):
+    """The report's closed-loop table is what `slewopt compare --closed-loop --tuned` prints
+    with the same draws and search (the paper builds its references below the front door)."""
+    import slewopt
+    from slewopt.paper import PaperConfig
+
+    _, out, printed = quick_run
+    assert str(out / "beyond.json") in printed["files"] and (out / "beyond.png").exists()
+    got = json.loads((out / "beyond.json").read_text())
+    cfg = PaperConfig.quick_run()
+    want = slewopt.compare(TAMU, closed_loop=True, tuned=True, draws=cfg.beyond_draws,
+                           fleet=cfg.beyond_fleet, popsize=cfg.beyond_popsize,
+                           generations=cfg.beyond_generations).to_dict()
+    assert [r["name"] for r in got["rows"]] == list(slewopt.jobs.loop_comparison.CATALOGUE)
+    for key in ("rows", "tuned_rows", "winner", "tuned_winner", "constraints", "gains"):
+        assert got[key] == want[key], key
+    md = (out / "claims.md").read_text()
+    assert "## Beyond the paper: every reference in the closed loop" in md
+    assert got["winner"]["sentence"] in md and got["tuned_winner"]["sentence"] in md

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slewopt.design.fleet import Fleet
+from slewopt.design.fleet import Fleet, chance_met
 from slewopt.design.search import GainBox, SearchResult, TuningCase, tune_gains
 from slewopt.design.space import Constraints
 from slewopt.design.sweeps import mu_max, mu_times, tracking_deltas
@@ -33,16 +33,24 @@ from slewopt.loop.experiment import ClosedLoopRun, loop_config, make_reference, 
 from slewopt.loop.laws import Gains
 from slewopt.loop.plant import FrictionPlant
 from slewopt.model.modal import ModalModel
+from slewopt.problem.readout import readout
 from slewopt.problem.spec import Problem
+from slewopt.problem.units import to_display
 from slewopt.references.profile import Profile
 from slewopt.sweep.stats import QuantileEstimate
 
-__all__ = ["ROW_METRICS", "LoopRow", "ReferenceCase", "Winner", "fly_references", "max_mu",
-           "pick_winner", "run_pool", "tune_for_fleet", "tune_references"]
+__all__ = ["REPORTED", "ROW_METRICS", "LoopRow", "ReferenceCase", "Winner", "constraint_dict",
+           "fly_references", "max_mu", "pick_winner", "report_units", "row_arrays", "row_dict",
+           "row_met", "run_pool", "standard_cases", "tune_for_fleet", "tune_references",
+           "winner_dict"]
 
 ROW_METRICS = ("settling_time", "overshoot", "peak_root_moment", "residual_energy",
                "saturation_time", "peak_torque", "residual_angle")
 """The metrics every row carries, nominal and per draw (SI)."""
+
+REPORTED = ("settling_time", "overshoot", "peak_root_moment", "residual_energy",
+            "saturation_time")
+"""The metrics a row reports (nominal and p95 with its interval)."""
 
 
 @dataclass(frozen=True)
@@ -374,3 +382,146 @@ def pick_winner(names: Sequence[str], p95: Sequence[float], lo: Sequence[float],
     rel = margin / p95[r] if math.isfinite(p95[r]) and p95[r] > 0 else (
         math.inf if margin > 0 else 0.0)
     return Winner(names[w], names[r], margin, float(rel), bool(hi[w] < lo[r]), any_ok)
+
+
+def standard_cases(problem: Problem, design: ModalModel, *, mintime_modes: int = 2,
+                   elements: int = 12) -> tuple[list[ReferenceCase], list[str]]:
+    """The eight references of the closed-loop comparison (torque-shaped, bang-bang, versine,
+    zv, zvd, zvdd, ei, mintime) built below the front door, as ``slewopt.reference`` builds
+    them: the shaped families with the design inertia (rigid) and ``design``'s rigid inertia
+    (flexible), the shapers on ``design``'s first flexible mode, the certified minimum-time
+    slew of rigid + ``mintime_modes`` finite-element modes of the structure (left out, with
+    a note, if it is not certified). For the paper's report, which sits below the jobs."""
+    from slewopt.model import modal_model
+    from slewopt.ocp.result import MinTimeProfile
+    from slewopt.ocp.solve import solve_min_time
+    from slewopt.references.shapers import ShapedProfile, ei, zv, zvd, zvdd
+    from slewopt.references.torque_shaped import BangBangProfile, TorqueShapedProfile
+    from slewopt.references.versine import VersineProfile
+
+    m = problem.maneuver
+    jd, jm, u = problem.design_inertia, float(design.model.rigid_inertia), m.torque_limit
+    cases = [ReferenceCase("torque-shaped",
+                           TorqueShapedProfile(m.angle, u, jd, m.alpha, m.start),
+                           TorqueShapedProfile(m.angle, u, jm, m.alpha, m.start)),
+             ReferenceCase("bang-bang", BangBangProfile(m.angle, u, jd, m.start),
+                           BangBangProfile(m.angle, u, jm, m.start)),
+             ReferenceCase("versine", VersineProfile(m.angle, u, jd, m.alpha, m.start),
+                           VersineProfile(m.angle, u, jm, m.alpha, m.start))]
+    notes: list[str] = []
+    if design.n_modes >= 2:
+        w1, z1 = float(design.omega[1]), float(design.zeta[1])
+        for name, make in (("zv", zv), ("zvd", zvd), ("zvdd", zvdd), ("ei", ei)):
+            s = make(w1, z1)
+            cases.append(ReferenceCase(
+                name, ShapedProfile(BangBangProfile(m.angle, u, jd, m.start), s),
+                ShapedProfile(BangBangProfile(m.angle, u, jm, m.start), s)))
+    if mintime_modes >= 1:
+        small = modal_model(problem, mintime_modes, "fe", elements)
+        opt = solve_min_time(small, m.start, m.angle, u)
+        if opt.certified:
+            p = opt.profile()
+            p = MinTimeProfile(p.bang, p.inertia, m.start,
+                               name=f"minimum-time ({mintime_modes} modes)")
+            cases.append(ReferenceCase("mintime" if mintime_modes == 2
+                                       else f"mintime:modes={mintime_modes}", p, p))
+        else:
+            notes.append(f"mintime left out: not certified ({'; '.join(opt.reasons)})")
+    return cases, notes
+
+
+def constraint_dict(c: Constraints, problem: Problem) -> dict[str, float]:
+    """The bounds checked per draw, in the problem's display units (keys name the unit)."""
+    r = readout(problem)
+    out = {}
+    if c.max_overshoot is not None:
+        out[f"overshoot [{r.position}]"] = float(r.pos(c.max_overshoot))
+    if c.max_settling is not None:
+        out["settling [s]"] = c.max_settling
+    if c.max_saturation is not None:
+        out["saturation [s]"] = c.max_saturation
+    return out
+
+
+def row_met(row: LoopRow, c: Constraints) -> bool:
+    """Each constraint holds in at least 95 % of the draws (the chance constraints of the
+    fleet search, :func:`~slewopt.design.fleet.chance_met`)."""
+    v = row.validation.metrics
+    checks = [(v["overshoot"], c.max_overshoot), (v["settling_time"], c.max_settling),
+              (v["saturation_time"], c.max_saturation)]
+    return all(bool(chance_met(x, b, 0.95)) for x, b in checks if b is not None)
+
+
+def row_dict(row: LoopRow, problem: Problem, c: Constraints) -> dict:
+    """A row in the problem's display units, as ``compare --closed-loop --json`` prints it:
+    name, reference time, gains, the nominal metrics, the p95 of each over the draws with its
+    95 % interval (``value``, ``low``, ``high``; ``None`` for infinite), max mu, the fraction
+    of draws meeting every constraint with its Wilson interval, and whether each constraint
+    holds in >= 95 % of the draws."""
+    r = readout(problem)
+    u = problem.units
+    def scale(name):
+        if name == "overshoot":
+            return lambda x: float(r.pos(x))
+        if name == "peak_root_moment":
+            return lambda x: to_display(x, u.torque)
+        if name == "residual_energy":
+            return lambda x: float(r.en(x))
+        return float
+
+    def key(name):
+        return f"{name}_s" if name in ("settling_time", "saturation_time") else name
+
+    nom = {key(n): scale(n)(row.nominal[n]) for n in REPORTED}
+    p95 = {}
+    for n in REPORTED:
+        e = row.p95(n)
+        f = scale(n)
+        p95[key(n)] = {"value": f(e.value), "low": f(e.lo), "high": f(e.hi)}
+    iv = row.validation.meeting_intervals(0.95).get("all")
+    return {"name": row.name, "tf": row.tf,
+            "gains": [to_display(row.gains[0], u.torque), to_display(row.gains[1], u.torque),
+                      float(row.gains[2])],
+            "nominal": nom, "p95": p95, "mu_max": float(r.pos(row.mu_max)),
+            "fraction_meeting": None if iv is None else
+            {"fraction": iv[0], "low": iv[1], "high": iv[2]},
+            "constraints_met": row_met(row, c),
+            "tuned": row.search is not None}
+
+
+def winner_dict(rows: list[dict]) -> dict:
+    """:func:`pick_winner` of rows made by :func:`row_dict` (p95 settling times), as a dict
+    with its sentence."""
+    def val(x):
+        return math.inf if x is None else x
+
+    s = [r["p95"]["settling_time_s"] for r in rows]
+    w: Winner = pick_winner([r["name"] for r in rows], [val(e["value"]) for e in s],
+                            [val(e["low"]) for e in s], [val(e["high"]) for e in s],
+                            [r["constraints_met"] for r in rows])
+    return {"name": w.name, "runner_up": w.runner_up, "margin_s": w.margin,
+            "relative_margin": w.relative, "intervals_separate": w.separated,
+            "meets_constraints": w.feasible, "sentence": w.sentence()}
+
+
+def row_arrays(rows: list[LoopRow], prefix: str = "") -> dict[str, np.ndarray]:
+    """Every metric per row and draw (SI, shape (rows, draws)), the gains, reference times and
+    the nominal histories (``t``, ``theta``, ``torque``), names prefixed by ``prefix``."""
+    out = {f"{prefix}{n}": np.array([x.validation.metrics[n] for x in rows])
+           for n in rows[0].validation.metrics}
+    out[f"{prefix}gains"] = np.array([x.gains for x in rows])
+    out[f"{prefix}t"] = rows[0].run.history.t
+    for name in ("theta", "torque"):
+        out[f"{prefix}{name}"] = np.array([getattr(x.run.history, name)[0] for x in rows])
+    out[f"{prefix}tf"] = np.array([x.tf for x in rows])
+    return out
+
+
+def report_units(problem: Problem) -> dict[str, str]:
+    """The display unit of every dimensional entry of :func:`row_dict`'s rows."""
+    r = readout(problem)
+    u = problem.units
+    return {"tf": "s", "overshoot": r.position, "peak_root_moment": u.torque,
+            "torque": u.torque, "residual_energy": r.energy, "mu_max": r.rate,
+            "gains": f"{u.torque}/rad, {u.torque}*s/rad, -" if r.rotation
+            else f"{u.torque}/m, {u.torque}*s/m, -"}

@@ -12,20 +12,21 @@ noise (:mod:`slewopt.design.closed_loop`).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from slewopt.design.closed_loop import (
-    LoopRow,
     ReferenceCase,
-    Winner,
+    constraint_dict,
     fly_references,
-    pick_winner,
+    report_units,
+    row_arrays,
+    row_dict,
     tune_references,
+    winner_dict,
 )
-from slewopt.design.fleet import chance_met, make_fleet
+from slewopt.design.fleet import make_fleet
 from slewopt.design.search import GainBox
 from slewopt.design.validate import draw_plants
 from slewopt.jobs.checks import (
@@ -59,9 +60,6 @@ CATALOGUE = CLOSED_LOOP_REFERENCES
 versine, zv, zvd, zvdd, ei, mintime)."""
 
 LOOP_LAWS = ("II", "exact")
-
-_STATS = ("settling_time", "overshoot", "peak_root_moment", "residual_energy",
-          "saturation_time")
 
 
 def catalogue_specs(alpha: float | None = None, mintime_modes: int = 2) -> list[str]:
@@ -331,97 +329,19 @@ def compare_closed_loop(prob: Problem, *, law: str = "II", gains=None, tuned: bo
                                         step=b.update)
     r = readout(prob)
     dur = duration if duration is not None else prob.experiment.duration
-    row_dicts = [_row_dict(x, r, u, vcons) for x in rows]
+    row_dicts = [row_dict(x, prob, vcons) for x in rows]
     d = {"problem": prob.name, "law": law, "closed_loop": True, "n_flexible": modes,
          "n_elements": elements, "draws": draws, "seed": seed, "duration_s": dur,
          "sample_rate_hz": prob.experiment.sample_rate, "gains": list(gd),
          "fleet": fleet if tuned else None, "references": [c.name for c in cases],
-         "constraints": _constraint_dict(vcons, r),
-         "rows": row_dicts, "winner": _winner_dict(row_dicts),
+         "constraints": constraint_dict(vcons, prob),
+         "rows": row_dicts, "winner": winner_dict(row_dicts),
          "notes": notes, "coordinate": "rotation" if r.rotation else "translation",
-         "units": {"tf": "s", "overshoot": r.position, "peak_root_moment": u.torque,
-                   "torque": u.torque,
-                   "residual_energy": r.energy, "mu_max": r.rate,
-                   "gains": f"{u.torque}/rad, {u.torque}*s/rad, -" if r.rotation
-                   else f"{u.torque}/m, {u.torque}*s/m, -"}}
+         "units": report_units(prob)}
     if tuned_rows is not None:
-        d["tuned_rows"] = [_row_dict(x, r, u, vcons) for x in tuned_rows]
-        d["tuned_winner"] = _winner_dict(d["tuned_rows"])
-    arrays = _arrays(rows, "") | (_arrays(tuned_rows, "tuned_") if tuned_rows else {})
+        d["tuned_rows"] = [row_dict(x, prob, vcons) for x in tuned_rows]
+        d["tuned_winner"] = winner_dict(d["tuned_rows"])
+    arrays = row_arrays(rows, "") | (row_arrays(tuned_rows, "tuned_") if tuned_rows else {})
     arrays["draw_factors"] = drawn.factors
     say("done")
     return ClosedLoopComparison(d, arrays, (rows, tuned_rows))
-
-
-def _constraint_dict(c, r) -> dict[str, float]:
-    out = {}
-    if c.max_overshoot is not None:
-        out[f"overshoot [{r.position}]"] = float(r.pos(c.max_overshoot))
-    if c.max_settling is not None:
-        out["settling [s]"] = c.max_settling
-    if c.max_saturation is not None:
-        out["saturation [s]"] = c.max_saturation
-    return out
-
-
-def _row_met(row: LoopRow, c) -> bool:
-    """Each constraint holds in at least 95 % of the draws (the chance constraints of the
-    fleet search, :func:`~slewopt.design.fleet.chance_met`)."""
-    v = row.validation.metrics
-    checks = [(v["overshoot"], c.max_overshoot), (v["settling_time"], c.max_settling),
-              (v["saturation_time"], c.max_saturation)]
-    return all(bool(chance_met(x, b, 0.95)) for x, b in checks if b is not None)
-
-
-def _row_dict(row: LoopRow, r, u, c) -> dict:
-    def scale(name):
-        if name == "overshoot":
-            return lambda x: float(r.pos(x))
-        if name == "peak_root_moment":
-            return lambda x: to_display(x, u.torque)
-        if name == "residual_energy":
-            return lambda x: float(r.en(x))
-        return float
-
-    def key(name):
-        return f"{name}_s" if name in ("settling_time", "saturation_time") else name
-
-    nom = {key(n): scale(n)(row.nominal[n]) for n in _STATS}
-    p95 = {}
-    for n in _STATS:
-        e = row.p95(n)
-        f = scale(n)
-        p95[key(n)] = {"value": f(e.value), "low": f(e.lo), "high": f(e.hi)}
-    iv = row.validation.meeting_intervals(0.95).get("all")
-    return {"name": row.name, "tf": row.tf,
-            "gains": [to_display(row.gains[0], u.torque), to_display(row.gains[1], u.torque),
-                      float(row.gains[2])],
-            "nominal": nom, "p95": p95, "mu_max": float(r.pos(row.mu_max)),
-            "fraction_meeting": None if iv is None else
-            {"fraction": iv[0], "low": iv[1], "high": iv[2]},
-            "constraints_met": _row_met(row, c),
-            "tuned": row.search is not None}
-
-
-def _winner_dict(rows: list[dict]) -> dict:
-    def val(x):
-        return math.inf if x is None else x
-
-    s = [r["p95"]["settling_time_s"] for r in rows]
-    w: Winner = pick_winner([r["name"] for r in rows], [val(e["value"]) for e in s],
-                            [val(e["low"]) for e in s], [val(e["high"]) for e in s],
-                            [r["constraints_met"] for r in rows])
-    return {"name": w.name, "runner_up": w.runner_up, "margin_s": w.margin,
-            "relative_margin": w.relative, "intervals_separate": w.separated,
-            "meets_constraints": w.feasible, "sentence": w.sentence()}
-
-
-def _arrays(rows: list[LoopRow], prefix: str) -> dict[str, np.ndarray]:
-    out = {f"{prefix}{n}": np.array([x.validation.metrics[n] for x in rows])
-           for n in rows[0].validation.metrics}
-    out[f"{prefix}gains"] = np.array([x.gains for x in rows])
-    out[f"{prefix}t"] = rows[0].run.history.t
-    for name in ("theta", "torque"):
-        out[f"{prefix}{name}"] = np.array([getattr(x.run.history, name)[0] for x in rows])
-    out[f"{prefix}tf"] = np.array([x.tf for x in rows])
-    return out

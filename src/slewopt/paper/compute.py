@@ -19,13 +19,13 @@ from slewopt.loop.experiment import ClosedLoopRun, plant_problem, run_problem
 from slewopt.model import DEFAULT_ELEMENTS, build_model, truncate
 from slewopt.model.modal import ModalModel
 from slewopt.problem.spec import Problem
-from slewopt.problem.units import unit_factor
+from slewopt.problem.units import to_display, unit_factor
 from slewopt.references.response import final_states
 from slewopt.references.surfaces import Surfaces, profile_surfaces
 from slewopt.references.torque_shaped import TorqueShapedProfile
 
-__all__ = ["PAPER_GAINS", "Experiments", "Fig4", "PaperConfig", "SurfaceStudy",
-           "eq16_by_quadrature", "experiments", "fig4", "paper_gains_si", "surface_study"]
+__all__ = ["PAPER_GAINS", "Beyond", "Experiments", "Fig4", "PaperConfig", "SurfaceStudy",
+           "beyond", "eq16_by_quadrature", "experiments", "fig4", "paper_gains_si", "surface_study"]
 
 #: The experiments' gains as the paper prints them, in oz-in/rad, oz-in-s/rad and 1.
 PAPER_GAINS = {"I": (600.0, 800.0, 0.0), "II": (3000.0, 800.0, 0.0)}
@@ -73,6 +73,17 @@ class PaperConfig:
         Also draw Figs 5-7 as 3-D surfaces, as the paper does.
     formats : tuple of str
         File formats of every figure.
+    beyond : bool
+        Also compute the "beyond the paper" table: every reference of ``slewopt compare
+        --closed-loop`` flown in the realistic loop at the paper's gains and with its own
+        fleet-tuned gains (rigid + 6 modes of 12 elements, ``experiment.duration``, as that
+        command).
+    beyond_draws : int
+        Fresh plant draws of that table (``compare --closed-loop --draws``).
+    beyond_fleet, beyond_popsize, beyond_generations : int
+        Its fleet search (``--fleet``, ``--popsize``, ``--generations``).
+    workers : int
+        Processes the table's references are flown on (the numbers do not depend on it).
     """
 
     quick: bool = False
@@ -89,6 +100,12 @@ class PaperConfig:
     saturation_grid: int = 6
     three_d: bool = True
     formats: tuple[str, ...] = field(default=("png", "pdf"))
+    beyond: bool = True
+    beyond_draws: int = 200
+    beyond_fleet: int = 16
+    beyond_popsize: int = 4
+    beyond_generations: int = 8
+    workers: int = 1
 
     def __post_init__(self) -> None:
         if not (isinstance(self.grid, int) and self.grid >= 3):
@@ -102,6 +119,12 @@ class PaperConfig:
             raise ValueError(f"duration = {self.duration!r}: must be > 0 [s]")
         if not (isinstance(self.saturation_grid, int) and self.saturation_grid >= 2):
             raise ValueError(f"saturation_grid = {self.saturation_grid!r}: must be >= 2")
+        for name in ("beyond_draws", "beyond_fleet", "beyond_popsize", "beyond_generations",
+                     "workers"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= (2 if name == "beyond_popsize" else 1)):
+                raise ValueError(f"{name} = {v!r}: must be an integer >= "
+                                 f"{2 if name == 'beyond_popsize' else 1}")
         bad = [f for f in self.formats if f not in ("png", "pdf", "svg")]
         if bad or not self.formats:
             raise ValueError(f"formats = {self.formats!r}: each must be 'png', 'pdf' or 'svg'")
@@ -109,7 +132,8 @@ class PaperConfig:
     @classmethod
     def quick_run(cls) -> PaperConfig:
         """Coarser surfaces, fewer modes and elements."""
-        return cls(quick=True, grid=16, elements=12, loop_modes=6)
+        return cls(quick=True, grid=16, elements=12, loop_modes=6, beyond_draws=8,
+                   beyond_fleet=2, beyond_popsize=2, beyond_generations=1)
 
 
 # ----------------------------------------------------------------------------- Fig 4, Eq 16
@@ -253,3 +277,76 @@ def experiments(problem: Problem, cfg: PaperConfig) -> Experiments:
     sat = fly("I", gains, store_outputs=False)
     return Experiments(law1, law2, law2_g3, open_loop, closed, imp, gains,
                        sat.metrics.settling_time, modal)
+
+
+# ---------------------------------------------------------------------- beyond the paper
+BEYOND_MODES = 6
+BEYOND_ELEMENTS = 12
+
+
+@dataclass(frozen=True)
+class Beyond:
+    """Every reference in the realistic loop at the paper's law II gains and with its own
+    fleet-tuned gains: ``data`` is ``slewopt compare --closed-loop --tuned --json``'s
+    (display units), ``arrays`` its per-draw values and nominal histories (SI)."""
+
+    data: dict
+    arrays: dict
+
+
+def beyond(problem: Problem, cfg: PaperConfig) -> Beyond:
+    """The "beyond the paper" comparison (what ``slewopt compare PROBLEM --closed-loop --tuned
+    --draws D --fleet K`` computes, law II, seed ``cfg.seed``)."""
+    import dataclasses as dc
+
+    from slewopt.design.closed_loop import (
+        constraint_dict,
+        fly_references,
+        report_units,
+        row_arrays,
+        row_dict,
+        standard_cases,
+        tune_references,
+        winner_dict,
+    )
+    from slewopt.design.fleet import make_fleet
+    from slewopt.design.search import GainBox
+    from slewopt.design.space import Constraints
+    from slewopt.design.validate import draw_plants
+    from slewopt.loop.experiment import loop_config
+    from slewopt.model import modal_model
+
+    plant = plant_problem(problem)
+    n, ne = BEYOND_MODES, BEYOND_ELEMENTS
+    design = modal_model(problem, n, "fe", ne)
+    nominal = modal_model(plant, n, "fe", ne)
+    cases, notes = standard_cases(problem, design, elements=ne)
+    t = problem.tuning
+    vcons = Constraints(max_overshoot=t.max_overshoot, max_settling=t.max_settling,
+                        max_saturation=t.max_saturation)
+    drawn = draw_plants(plant, cfg.beyond_draws, cfg.seed, n_flexible=n, n_elements=ne)
+    g = paper_gains_si("II")
+    rows = fly_references(plant, nominal, drawn, cases, [g] * len(cases), seed=cfg.seed,
+                          constraints=vcons, mu_model=design, workers=cfg.workers)
+    fleet = make_fleet(plant, cfg.beyond_fleet, cfg.seed, loop_config(plant, seed=cfg.seed),
+                       n_flexible=n, n_elements=ne)
+    limit = problem.maneuver.torque_limit
+    fcons = dc.replace(vcons, min_stability_margin=t.min_stability_margin, fleet=True)
+    searches = tune_references(plant, nominal, fleet, cases,
+                               GainBox(g1=(0.0, 10 * limit), g2=(0.0, 5 * limit)), fcons,
+                               seed=cfg.seed, popsize=cfg.beyond_popsize,
+                               generations=cfg.beyond_generations, workers=cfg.workers)
+    tuned = fly_references(plant, nominal, drawn, cases, [r.gains for r in searches],
+                           seed=cfg.seed, constraints=vcons, mu_model=design,
+                           searches=searches, workers=cfg.workers)
+    same = [row_dict(r, problem, vcons) for r in rows]
+    own = [row_dict(r, problem, vcons) for r in tuned]
+    data = {"problem": problem.name, "law": "II", "draws": cfg.beyond_draws,
+            "fleet": cfg.beyond_fleet, "seed": cfg.seed, "n_flexible": n, "n_elements": ne,
+            "constraints": constraint_dict(vcons, problem), "rows": same,
+            "winner": winner_dict(same), "tuned_rows": own, "tuned_winner": winner_dict(own),
+            "notes": notes, "units": report_units(problem),
+            "coordinate": "rotation",
+            "gains": [to_display(g[0], problem.units.torque),
+                      to_display(g[1], problem.units.torque), float(g[2])]}
+    return Beyond(data, row_arrays(rows) | row_arrays(tuned, "tuned_"))

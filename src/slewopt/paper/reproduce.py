@@ -24,7 +24,8 @@ from slewopt.problem.units import to_display
 from slewopt.progress import Reporter, bars_wanted
 from slewopt.references.torque_shaped import maneuver_time
 
-__all__ = ["PaperResult", "assumptions", "build_claims", "finite_or_none", "reproduce"]
+__all__ = ["PaperResult", "assumptions", "beyond_markdown", "build_claims", "finite_or_none",
+           "reproduce"]
 
 ABOUT = 0.2
 """Relative tolerance of the paper's "about" values read off its experiment plots (~, ≈)."""
@@ -238,7 +239,8 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
     u = problem.units
     t_start = time.perf_counter()
     files: list[Path] = []
-    steps = ["Fig 4", "Figs 5-7", "Figs 8-10", "claims"]
+    steps = ["Fig 4", "Figs 5-7", "Figs 8-10", *(["beyond the paper"] if cfg.beyond else []),
+             "claims"]
     report = Reporter("paper", bars=bars_wanted() if progress else False)
     bar = report.bar(len(steps), "figures", unit="step")
 
@@ -273,7 +275,21 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
         f"{g['II'][1]:g}, 0, alpha = {problem.maneuver.alpha:g}",
         marks={"overshoot_deg": 1.5, "settling_s": 6.0}), out / "fig10", cfg.formats)
     bar.update()
-    step(steps[3])
+    extra = None
+    if cfg.beyond:
+        step("beyond the paper")
+        extra = compute.beyond(problem, cfg)
+        from slewopt.design.plots import plot_closed_loop_comparison
+
+        for fmt in cfg.formats:
+            path = out / f"beyond.{fmt}"
+            plot_closed_loop_comparison(extra.data, extra.arrays, path)
+            files.append(path)
+        atomic_write(out / "beyond.json", lambda tmp: tmp.write_text(json.dumps(
+            finite_or_none(extra.data), indent=2, allow_nan=False)))
+        files.append(out / "beyond.json")
+        bar.update()
+    step("claims")
     claims = build_claims(problem, surf, ex, cfg)
     assumed = assumptions(problem, cfg)
     mode = "quick" if cfg.quick else "full"
@@ -282,6 +298,8 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
            f"sensors, friction and disturbances over {cfg.duration:g} s, rigid + "
            f"{cfg.loop_modes} modes; surfaces on a {cfg.grid} x {cfg.grid} grid.")
     md = claims_markdown(claims, assumed, title="The paper's claims, reproduced", preamble=pre)
+    if extra is not None:
+        md = md.rstrip("\n") + "\n\n" + beyond_markdown(extra.data) + "\n"
     atomic_write(out / "claims.md", lambda tmp: tmp.write_text(md))
     data = claims_json(claims, assumed)
     data.update(problem=problem.name, mode=mode)
@@ -292,3 +310,49 @@ def reproduce(problem: Problem, out: str | Path, cfg: PaperConfig | None = None,
     bar.close()
     return PaperResult(problem, cfg, claims, assumed, tuple(files),
                        time.perf_counter() - t_start)
+
+
+def beyond_markdown(d: dict) -> str:
+    """The "beyond the paper" section of ``claims.md``: every reference in the realistic loop
+    at the paper's gains and with its own fleet-tuned gains (p95 with 95 % intervals)."""
+    u = d["units"]
+
+    def num(x, fmt):
+        return "inf" if x is None else format(x, fmt)
+
+    def ci(e, fmt):
+        return f"{num(e['value'], fmt)} [{num(e['low'], fmt)}, {num(e['high'], fmt)}]"
+
+    def table(rows, tuned):
+        head = ["reference", *(["gains"] if tuned else []), "t_ref [s]", "settling [s]",
+                "p95 settling [s]", f"overshoot [{u['overshoot']}]",
+                f"p95 overshoot [{u['overshoot']}]", f"p95 peak root moment "
+                f"[{u['peak_root_moment']}]", f"max mu [{u['mu_max']}]", "constraints met"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in rows:
+            p = r["p95"]
+            g = ", ".join(f"{v:.0f}" for v in r["gains"][:2])
+            cells = [r["name"], *([g] if tuned else []), f"{r['tf']:.3f}",
+                     num(r["nominal"]["settling_time_s"], ".2f"),
+                     ci(p["settling_time_s"], ".2f"), num(r["nominal"]["overshoot"], ".2f"),
+                     ci(p["overshoot"], ".2f"), num(p["peak_root_moment"]["value"], ".0f"),
+                     num(r["mu_max"], ".2f"), "yes" if r["constraints_met"] else "no"]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
+    g = d["gains"]
+    c = ", ".join(f"{k} <= {v:g}" for k, v in d["constraints"].items()) or "none"
+    out = ["## Beyond the paper: every reference in the closed loop", "",
+           f"The paper flies one reference. Here every reference of `slewopt compare "
+           f"--closed-loop` is flown by law II in the realistic loop (rigid + "
+           f"{d['n_flexible']} modes), on the nominal plant and on the same {d['draws']} "
+           f"fresh plant draws of [uncertainty] (seed {d['seed']}; p95 with its 95 % "
+           f"order-statistic interval); constraints {c}, met when each holds in >= 95 % of "
+           f"the draws. Reproduce with `slewopt compare {d['problem']} --closed-loop --tuned "
+           f"--draws {d['draws']} --fleet {d['fleet']}`.", "",
+           f"At the paper's gains {g[0]:g}, {g[1]:g}, {g[2]:g} ({u['gains']}):", "",
+           table(d["rows"], False), "", d["winner"]["sentence"] + ".", "",
+           f"Each with its own gains (fleet search on {d['fleet']} draws, the same for all):",
+           "", table(d["tuned_rows"], True), "", d["tuned_winner"]["sentence"] + "."]
+    out += [f"Note: {n}" for n in d.get("notes", [])]
+    return "\n".join(out)
