@@ -4,11 +4,15 @@ A torque history measured on hardware or computed by another tool (CSV or NPZ of
 torque) becomes a :class:`PiecewiseLinearProfile`: linear between the samples, zero before the
 first and after the last, its rigid states the exact integrals of that torque. It is accepted as
 a rest-to-rest slew only when it ends at rest on the target (:func:`rest_errors`,
-:data:`RATE_TOLERANCE`, :data:`ANGLE_TOLERANCE`).
+:data:`RATE_TOLERANCE`, :data:`ANGLE_TOLERANCE`); the residual within those tolerances (the
+sampling's) is then removed exactly by a small smooth torque over the table, zero at its ends
+(:func:`at_rest`, reported by the callers), so that the states flown are a true rest-to-rest
+slew.
 """
 
 from __future__ import annotations
 
+import bisect
 import csv
 import math
 import re
@@ -29,13 +33,13 @@ from slewopt.references.profile import (
 )
 
 __all__ = ["ANGLE_TOLERANCE", "RATE_TOLERANCE", "TIME_COLUMNS", "TORQUE_COLUMNS",
-           "PiecewiseLinearProfile", "read_torque_table", "rest_errors"]
+           "PiecewiseLinearProfile", "at_rest", "read_torque_table", "rest_errors"]
 
-RATE_TOLERANCE = 1e-7
+RATE_TOLERANCE = 1e-5
 """Largest net angular impulse ``|int u dt|`` of a table, relative to its peak angular momentum
-``max |int_0^t u|`` (the exact continuous loop checks a profile's states to 1e-7)."""
+``max |int_0^t u|``, for it to count as ending at rest."""
 
-ANGLE_TOLERANCE = 1e-6
+ANGLE_TOLERANCE = 1e-5
 """Largest miss of the target, ``|theta(tf) - theta_f|``, relative to the slew."""
 
 TIME_COLUMNS = ("t", "time")
@@ -93,6 +97,7 @@ class PiecewiseLinearProfile(Profile):
         ang = np.concatenate([[0.0], np.cumsum(mom[:-1] * dt + 0.5 * u[:-1] * dt**2
                                                + s * dt**3 / 6.0)])
         object.__setattr__(self, "_knots", (s, mom, ang))
+        object.__setattr__(self, "_times_list", t.tolist())
         object.__setattr__(self, "tf", float(t[-1]))
         object.__setattr__(self, "u_max", float(np.max(np.abs(u))))
         object.__setattr__(self, "angle", float(ang[-1] / self.inertia))
@@ -104,8 +109,15 @@ class PiecewiseLinearProfile(Profile):
 
     @property
     def peak_momentum(self) -> float:
-        """``max |int_0^t u|`` [N m s]."""
-        return float(np.max(np.abs(self._knots[1])))
+        """``max |int_0^t u|`` [N m s] (at a knot, or where the torque changes sign)."""
+        s, mom, _ = self._knots
+        u = self.torques
+        best = float(np.max(np.abs(mom)))
+        k = np.flatnonzero(u[:-1] * u[1:] < 0)  # a sign change inside the interval
+        if k.size:
+            tau = -u[k] / s[k]
+            best = max(best, float(np.max(np.abs(mom[k] + u[k] * tau + 0.5 * s[k] * tau**2))))
+        return best
 
     def segments(self) -> tuple[Segment, ...]:
         t, u = self.times, self.torques
@@ -114,6 +126,21 @@ class PiecewiseLinearProfile(Profile):
         return lead + tuple(Segment(float(a), float(b), (float(v), float(k)))
                             for a, b, v, k in zip(t[:-1], t[1:], u[:-1], s, strict=True))
 
+    def _scalar_states(self, t: float) -> tuple[float, float, float]:
+        """:meth:`states` at one time, in plain floats (the continuous loop asks per piece)."""
+        times = self.times
+        if t < times[0]:
+            return self.start, 0.0, 0.0
+        if t >= self.tf:
+            return self.start + self.angle, 0.0, 0.0
+        s, mom, ang = self._knots
+        i = min(bisect.bisect_right(self._times_list, t) - 1, times.size - 2)
+        d = t - float(times[i])
+        u, k, h, a = float(self.torques[i]), float(s[i]), float(mom[i]), float(ang[i])
+        j = self.inertia
+        return (self.start + (a + h * d + 0.5 * u * d**2 + k * d**3 / 6.0) / j,
+                (h + u * d + 0.5 * k * d**2) / j, (u + k * d) / j)
+
     def torque(self, t: ArrayLike) -> FloatOrArray:
         tt, scalar = as_time_array(t)
         inside = (tt >= self.times[0]) & (tt < self.tf)
@@ -121,6 +148,8 @@ class PiecewiseLinearProfile(Profile):
         return as_output(out, scalar)
 
     def states(self, t: ArrayLike) -> tuple[FloatOrArray, FloatOrArray, FloatOrArray]:
+        if isinstance(t, float | int) and not isinstance(t, bool) and math.isfinite(t):
+            return self._scalar_states(float(t))
         tt, scalar = as_time_array(t)
         times, u = self.times, self.torques
         s, mom, ang = self._knots
@@ -138,19 +167,20 @@ class PiecewiseLinearProfile(Profile):
         return as_output(th, scalar), as_output(rate, scalar), as_output(acc, scalar)
 
 
-def check_table(t: np.ndarray, u: np.ndarray, what: str) -> None:
-    """Refuse a torque table that is not a finite, strictly increasing history (one line)."""
+def check_table(t: np.ndarray, u: np.ndarray, what: str, row0: int = 1) -> None:
+    """Refuse a torque table that is not a finite, strictly increasing history (one line);
+    ``row0`` is the row number errors give the first sample (2 below a CSV header)."""
     if t.size != u.size:
         raise ValueError(f"{what}: {t.size} times but {u.size} torques")
     if t.size < 2:
         raise ValueError(f"{what}: {t.size} sample(s); a torque history needs at least 2")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise ValueError(f"{what}: time {t[bad[0]]!r} at row {bad[0] + 1} is not a finite "
+        raise ValueError(f"{what}: time {t[bad[0]]:g} at row {bad[0] + row0} is not a finite "
                          "number (times must be finite and strictly increasing)")
     bad = np.flatnonzero(~np.isfinite(u))
     if bad.size:
-        raise ValueError(f"{what}: torque {u[bad[0]]!r} at row {bad[0] + 1} (t = {t[bad[0]]:g} "
+        raise ValueError(f"{what}: torque {u[bad[0]]:g} at row {bad[0] + row0} (t = {t[bad[0]]:g} "
                          "s) is not a finite number")
     if t[0] < 0:
         raise ValueError(f"{what}: first time {t[0]:g} s is negative; times start at >= 0")
@@ -158,7 +188,7 @@ def check_table(t: np.ndarray, u: np.ndarray, what: str) -> None:
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         k = bad[0]
-        raise ValueError(f"{what}: times are not strictly increasing: row {k + 2} has t = "
+        raise ValueError(f"{what}: times are not strictly increasing: row {k + 1 + row0} has t = "
                          f"{t[k + 1]:g} s after {t[k]:g} s")
 
 
@@ -262,7 +292,7 @@ def read_torque_table(path: str | Path, torque_unit: str, *, dimension: str = "t
             raise ValueError(f"{what}: row {k + 2} ({', '.join(r)}): the time and torque must "
                              "be numbers") from None
     t, u = t * kt, u * ku
-    check_table(t, u, what)
+    check_table(t, u, what, row0=2)
     return t, u
 
 
@@ -272,3 +302,30 @@ def rest_errors(profile: PiecewiseLinearProfile, angle: float) -> tuple[float, f
     peak = profile.peak_momentum
     rate_err = abs(profile.net_impulse) / peak if peak > 0 else math.inf
     return rate_err, (profile.angle - angle) / abs(angle)
+
+
+def at_rest(profile: PiecewiseLinearProfile, angle: float
+            ) -> tuple[PiecewiseLinearProfile, float]:
+    """The table plus the smallest smooth correction that brings its rigid body exactly to
+    rest at ``start + angle``: ``c1 q + c2 q (2 s - 1)`` at the knots, ``q = s (1 - s)``,
+    ``s = (t - t0) / (tf - t0)`` (zero at both ends, so no jump is added; still piecewise
+    linear on the same knots), ``c1, c2`` solved exactly from the two conditions.
+
+    Returns
+    -------
+    profile : PiecewiseLinearProfile
+        The corrected table (same name, inertia, start).
+    peak : float
+        ``max |correction|`` at the knots [N m].
+    """
+    t, u, j = profile.times, profile.torques, profile.inertia
+    sn = (t - t[0]) / (t[-1] - t[0])
+    q = sn * (1.0 - sn)
+    basis = [q, q * (2.0 * sn - 1.0)]
+    parts = [PiecewiseLinearProfile(t, b, j) for b in basis]
+    lhs = np.array([[p.net_impulse for p in parts], [j * p.angle for p in parts]])
+    rhs = np.array([-profile.net_impulse, j * (angle - profile.angle)])
+    c = np.linalg.solve(lhs, rhs)
+    du = c[0] * basis[0] + c[1] * basis[1]
+    fixed = PiecewiseLinearProfile(t, u + du, j, profile.start, name=profile.name)
+    return fixed, float(np.max(np.abs(du)))
