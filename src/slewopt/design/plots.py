@@ -199,25 +199,31 @@ def plot_closed_loop_comparison(data: dict, arrays: dict, path=None) -> Figure:
     colours = mpl.colormaps["tab10"]
     names = [r["name"] for r in data["rows"]]
     colour = {n: colours(i % 10) for i, n in enumerate(names)}
-    for rows, marker in sets:
+    # references of (nearly) the same reference time side by side, so none hides another
+    tfs = [r["tf"] for r in data["rows"]]
+    span = max(tfs) - min(tfs) or 1.0
+    shift: dict[str, float] = {}
+    for i, n in enumerate(names):
+        twins = [j for j in range(i) if abs(tfs[j] - tfs[i]) < 0.01 * span]
+        shift[n] = 0.018 * span * len(twins)
+    for k, (rows, marker) in enumerate(sets):
         for r in rows:
             c = colour[r["name"]]
+            x = r["tf"] + shift[r["name"]] + 0.006 * span * k
             e = r["p95"]["settling_time_s"]
             if e["value"] is not None:
                 lo = e["low"] if e["low"] is not None else e["value"]
                 hi = e["high"] if e["high"] is not None else e["value"]
-                ax_s.errorbar(r["tf"], e["value"], yerr=[[e["value"] - lo],
-                                                         [max(0.0, hi - e["value"])]],
+                ax_s.errorbar(x, e["value"], yerr=[[e["value"] - lo],
+                                                   [max(0.0, hi - e["value"])]],
                               fmt=marker, color=c, ms=8, capsize=4,
                               mec="k" if r["constraints_met"] else c)
                 if e["high"] is None:  # too few draws to bound the p95 from above
-                    ax_s.annotate("", (r["tf"], e["value"] + 0.25), (r["tf"], e["value"]),
+                    ax_s.annotate("", (x, e["value"] + 0.25), (x, e["value"]),
                                   arrowprops={"arrowstyle": "->", "color": c})
             s = r["nominal"]["settling_time_s"]
             if s is not None:
-                ax_s.plot(r["tf"], s, marker, ms=8, mfc="none", mec=c)
-    for n in names:
-        ax_s.plot([], [], "s", color=colour[n], label=n)
+                ax_s.plot(x, s, marker, ms=8, mfc="none", mec=c)
     ax_s.plot([], [], "ko", mfc="none", label="nominal plant")
     ax_s.errorbar([], [], yerr=[], fmt="ko", capsize=4,
                   label=f"p95 of {data['draws']} draws, 95 % interval")
@@ -228,7 +234,8 @@ def plot_closed_loop_comparison(data: dict, arrays: dict, path=None) -> Figure:
         ax_s.axhline(c["settling [s]"], color="0.5", ls="--", lw=1, label="settling bound")
     ax_s.set(xlabel="reference time t_ref [s]", ylabel="settling time (2 % band) [s]",
              title=f"Settling against reference time (law {data['law']}, realistic loop)")
-    ax_s.legend(fontsize=7, loc="best")
+    ax_s.legend(fontsize=7, loc="lower right", title="colours: the references (below)",
+                title_fontsize=7)
     t = arrays["t"]
     scale = 1.0 if rotation else to_display(1.0, u["overshoot"])
 
@@ -251,6 +258,7 @@ def plot_closed_loop_comparison(data: dict, arrays: dict, path=None) -> Figure:
              title="Near the target, nominal plant, same gains (2 % band dashed)")
     ax_a.set(xlabel="time [s]", ylabel=f"hub {'angle' if rotation else 'position'} [{p}]",
              title="Hub motion, nominal plant, same gains")
+    ax_a.legend(fontsize=7, loc="lower right", ncol=2)
     ax_u.set(xlabel="time [s]", ylabel=f"applied {'torque' if rotation else 'force'} "
              f"[{u['torque']}]", title="Applied torque, nominal plant, same gains")
     t_end = min(float(t[-1]), 2.5 * max(r["tf"] for r in data["rows"]))
