@@ -93,17 +93,21 @@ def run(args) -> int:
                               ("popsize", args.popsize), ("generations", args.generations),
                               ("references", args.references), ("duration", args.duration),
                               ("workers", args.workers)) if v is not None}
+    if args.closed_loop:
+        loop["closed_loop"] = True
     if args.tuned:
         loop["tuned"] = True
     if args.closed_loop and args.workers is None:
         loop["workers"] = min(8, os.cpu_count() or 1)
     if args.save and not args.closed_loop:
         raise ValueError("--save: only with --closed-loop")
-    res = compare(load(args), modes=args.modes, elements=args.elements, model=args.model,
+    elements = args.elements
+    if elements is None and not args.closed_loop:
+        elements = DEFAULT_ELEMENTS  # the closed loop's default (12) is the job's
+    res = compare(load(args), modes=args.modes, elements=elements, model=args.model,
                   alpha=args.alpha,
                   level=args.level, mintime_modes=args.mintime_modes,
-                  robustness_points=args.robustness_points, closed_loop=args.closed_loop,
-                  progress=progress, **loop)
+                  robustness_points=args.robustness_points, progress=progress, **loop)
     for note in res.data["notes"]:
         print(f"slewopt compare: {note}", file=sys.stderr)
     if args.plot:
