@@ -12,6 +12,7 @@ commands that must start fast (``slewopt --help``, ``slewopt check``) do not imp
 from slewopt.jobs.comparison import ProfileComparison, compare
 from slewopt.jobs.frontier import Frontier, frontier
 from slewopt.jobs.inputs import PAPER_GAINS, as_problem
+from slewopt.jobs.loop_comparison import ClosedLoopComparison
 from slewopt.jobs.mintime import MinTime, min_time
 from slewopt.jobs.mintime_variants import RateLimitedMinTime, RobustMinTime
 from slewopt.jobs.reference import SlewReference, reference
@@ -19,7 +20,7 @@ from slewopt.jobs.simulation import Simulation, simulate
 from slewopt.jobs.surface_maps import SurfaceGrid, surfaces
 from slewopt.jobs.tuning import Tuning, ValidationReport, tune, validate
 
-__all__ = ["PAPER_GAINS", "Frontier", "MinTime", "ProfileComparison", "RateLimitedMinTime",
-           "RobustMinTime", "Simulation", "SlewReference", "SurfaceGrid", "Tuning",
-           "ValidationReport", "as_problem", "compare", "frontier", "min_time", "reference",
-           "simulate", "surfaces", "tune", "validate"]
+__all__ = ["PAPER_GAINS", "ClosedLoopComparison", "Frontier", "MinTime", "ProfileComparison",
+           "RateLimitedMinTime", "RobustMinTime", "Simulation", "SlewReference", "SurfaceGrid",
+           "Tuning", "ValidationReport", "as_problem", "compare", "frontier", "min_time",
+           "reference", "simulate", "surfaces", "tune", "validate"]
