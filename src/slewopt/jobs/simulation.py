@@ -69,7 +69,13 @@ class Simulation(JobResult):
         """Angle, rate, torque, root moment, tip deflection and the bearing phase, in the
         problem's units."""
         run, units, r = self.live
-        return run.plot(file, units=units, readout=r)
+        d = self.data
+        setting = ("ideal continuous loop" if d["ideal"] and d["plant"] == "linear" else
+                   "ideal (2 kHz sampled stand-in)" if d["ideal"] else
+                   f"realistic {d['sample_rate_hz']:g} Hz loop, seed {d['seed']}")
+        setting = f"{d['problem']}: {setting}, {d['plant']} plant, rigid + {d['n_flexible']} modes"
+        return run.plot(file, units=units, readout=r, reference_name=d.get("reference_name"),
+                        setting=setting)
 
     def table(self) -> dict[str, np.ndarray]:
         """The histories: time [s], hub angle [rad], rate [rad/s], torque [N m]."""

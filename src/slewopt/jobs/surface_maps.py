@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from slewopt._io import atomic_write
 from slewopt.design.sweeps import MuSurface, mu_surface
 from slewopt.jobs.checks import (
     check_elements,
@@ -106,10 +107,26 @@ class SurfaceGrid(JobResult):
         _, mu = self.live
         if mu is None:
             raise ValueError("plot_mu: needs mu_gains (Fig 7 depends on the gains)")
-        units = self.data["units"]
-        unit, rate = units["u_max"], units.get(_mu_key(self.data), "deg/s")
-        return mu.plot(file, torque_unit=unit, torque_scale=to_display(1.0, unit),
-                       rate_unit=rate, rate_scale=to_display(1.0, rate.removesuffix("/s")))
+        d = self.data
+        units = d["units"]
+        unit, rate = units["u_max"], units.get(_mu_key(d), "deg/s")
+        fig = mu.plot(None, torque_unit=unit, torque_scale=to_display(1.0, unit),
+                      rate_unit=rate, rate_scale=to_display(1.0, rate.removesuffix("/s")))
+        ax = fig.axes[0]
+        per = "m" if d.get("coordinate") == "translation" else "rad"
+        g = d["mu_gains"]
+        ax.set_title(f"Fig 7: tracking bound of Eq 22, rigid + {mu.n_flexible} modes\n"
+                     f"law II gains g1 = {g[0]:.4g} {unit}/{per}, g2 = {g[1]:.4g} "
+                     f"{unit}*s/{per}, g3 = {g[2]:.3g}", fontsize=10)
+        if "problem_alpha" in d:  # a result saved before the operating point was recorded
+            a, u = d["problem_alpha"], d["torque_limit"]
+            ax.plot(u, a, "o", mfc="none", mec="r", ms=10, mew=1.6, gid="operating_point",
+                    label=f"{d['problem']}: alpha {a:g}, u_max {u:.4g} {unit}")
+            ax.legend(fontsize=8, loc="upper right")
+        if file is not None:
+            atomic_write(file, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
+                                                       format=str(file).rsplit(".", 1)[-1]))
+        return fig
 
 
 def _mu_key(d: dict) -> str:
@@ -202,7 +219,8 @@ def surfaces(problem: Problem | str | os.PathLike, *, modes: int | None = None,
         "tf": surf.tf, "residual_energy": surf.residual_energy * en_scale,
         "ratio_alpha0_over_alpha01": float(e0 / e1),
         "ratio_alpha0_over_alpha01_along_umax": e_line[0] / e_line[1],
-        "torque_limit": m.torque_limit * e_scale, "energy_alpha0": float(e0) * en_scale,
+        "torque_limit": m.torque_limit * e_scale, "problem_alpha": m.alpha,
+        "energy_alpha0": float(e0) * en_scale,
         "energy_alpha01": float(e1) * en_scale,
     }
     mu = None

@@ -220,12 +220,16 @@ class ClosedLoopRun:
     modal: ModalModel
     law: str
 
-    def plot(self, path=None, *, member: int = 0, units=None, readout=None):
-        """Angle, rate, torque, root moment and tip deflection (matplotlib figure), torques
-        and lengths in ``units`` (e.g. the problem's :class:`DisplayUnits`; default SI)."""
+    def plot(self, path=None, *, member: int = 0, units=None, readout=None,
+             reference_name: str | None = None, setting: str | None = None):
+        """Angle (with the settling band), rate, torque, root moment and tip deflection
+        (matplotlib figure, titled with the law, ``reference_name``, gains and damping, and
+        ``setting``), torques and lengths in ``units`` (e.g. the problem's
+        :class:`DisplayUnits`; default SI)."""
         from slewopt.loop.plots import plot_run
 
-        return plot_run(self, path, member=member, units=units, readout=readout)
+        return plot_run(self, path, member=member, units=units, readout=readout,
+                        reference_name=reference_name, setting=setting)
 
 
 def run_problem(problem: Problem, modal: ModalModel, law: str, gains: Gains | np.ndarray, *,
