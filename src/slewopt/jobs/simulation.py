@@ -73,7 +73,9 @@ class Simulation(JobResult):
         setting = ("ideal continuous loop" if d["ideal"] and d["plant"] == "linear" else
                    "ideal (2 kHz sampled stand-in)" if d["ideal"] else
                    f"realistic {d['sample_rate_hz']:g} Hz loop, seed {d['seed']}")
-        setting = f"{d['problem']}: {setting}, {d['plant']} plant, rigid + {d['n_flexible']} modes"
+        n = d["n_flexible"]
+        setting = (f"{d['problem']}: {setting}, {d['plant']} plant, rigid + {n} "
+                   f"mode{'s' * (n != 1)}")
         return run.plot(file, units=units, readout=r, reference_name=d.get("reference_name"),
                         setting=setting)
 

@@ -68,10 +68,10 @@ def plot_run(run, path=None, *, member: int = 0, units=None, readout=None,
     theta = h.theta[member]
     axes[0].plot(t, deg(theta), label=what)
     axes[0].plot(t, deg(np.broadcast_to(th_r, t.shape)), "--", lw=0.9, label="reference")
-    _settling_band(axes[0], run, member, deg, readout, t, theta)
+    corner = _settling_band(axes[0], run, member, deg, readout, t, theta)
     axes[0].set(ylabel=f"{readout.position_name} [{readout.position}]",
                 title=f"Law {run.law}: {what}")
-    axes[0].legend(fontsize=8, loc="lower right")
+    axes[0].legend(fontsize=8, loc=corner)
     rate = "hub rate" if readout.rotation else "velocity"
     axes[1].plot(t, deg(h.rate[member]), label=rate)
     axes[1].plot(t, deg(np.broadcast_to(w_r, t.shape)), "--", lw=0.9, label="reference")
@@ -100,9 +100,10 @@ def plot_run(run, path=None, *, member: int = 0, units=None, readout=None,
     return fig
 
 
-def _settling_band(ax, run, member, pos, readout, t, theta) -> None:
+def _settling_band(ax, run, member, pos, readout, t, theta) -> str:
     """The metrics' settling band about the target and the settling time, on ``ax`` (position
-    drawn through ``pos``), with an inset zoomed on the band."""
+    drawn through ``pos``), with an inset zoomed on the band where the late data leave room for
+    it (a run that settles); returns the legend location (the corner away from the data)."""
     band = float(run.metrics.band)
     start, target = float(theta[0]), float(run.reference.at(t[-1:])[1][-1])
     slew = abs(target - start)
@@ -110,26 +111,42 @@ def _settling_band(ax, run, member, pos, readout, t, theta) -> None:
     lo, hi = pos(target - band), pos(target + band)
     lo, hi = min(lo, hi), max(lo, hi)
     ts = float(run.metrics.settling_time[member])
-    inset = ax.inset_axes([0.56, 0.42, 0.41, 0.36])
-    for a in (ax, inset):
-        a.axhspan(lo, hi, color="0.85", alpha=0.5, lw=0, zorder=0)
-        for k, y in enumerate((lo, hi)):
-            a.axhline(y, color="0.4", lw=0.7, ls=":", gid="settling_band",
-                      label=f"{frac}settling band (+/- {abs(hi - lo) / 2:.3g} "
-                            f"{readout.position})" if a is ax and k == 0 else None)
-        if np.isfinite(ts):
-            a.axvline(ts, color="C3", lw=0.9, ls="-.", gid="settling_time",
-                      label=f"settled at {ts:.2f} s" if a is ax else None)
-    if not np.isfinite(ts):
+    ax.axhspan(lo, hi, color="0.85", alpha=0.5, lw=0, zorder=0)
+    for k, y in enumerate((lo, hi)):
+        ax.axhline(y, color="0.4", lw=0.7, ls=":", gid="settling_band",
+                   label=f"{frac}settling band (+/- {(hi - lo) / 2:.3g} {readout.position})"
+                   if k == 0 else None)
+    if np.isfinite(ts):
+        ax.axvline(ts, color="C3", lw=0.9, ls="-.", gid="settling_time",
+                   label=f"settled at {ts:.2f} s")
+    else:
         ax.plot([], [], " ", label="not settled within the run")
-    inset.plot(t, pos(theta), lw=0.9)
-    inset.plot(t, pos(np.broadcast_to(run.reference.at(t)[1], t.shape)), "--", lw=0.8)
-    t0 = ts if np.isfinite(ts) else t[-1]
-    first = t[np.argmax(np.abs(theta - target) <= 4 * band)] if np.any(
-        np.abs(theta - target) <= 4 * band) else t[0]
-    inset.set_xlim(max(t[0], min(first, t0) - 0.1 * (t[-1] - t[0])), t[-1])
-    half = abs(hi - lo) / 2
-    inset.set_ylim((lo + hi) / 2 - 3 * half, (lo + hi) / 2 + 3 * half)
-    inset.tick_params(labelsize=7)
-    inset.set_title("zoom on the band", fontsize=7)
-    inset.grid(True, alpha=0.3)
+    # the inset goes in the right part of the panel, between the legend and the late data
+    y = pos(theta)
+    up = pos(target) >= pos(start)
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    late = t >= x0 + 0.55 * (x1 - x0)
+    if not late.any() or y1 <= y0:
+        return "lower right" if up else "upper right"
+    edge = (min(y[late].min(), lo) - y0) / (y1 - y0) if up else (
+        (max(y[late].max(), hi) - y0) / (y1 - y0))
+    bottom, top = (0.45, edge - 0.1) if up else (edge + 0.04, 0.52)
+    if np.isfinite(ts) and top - bottom >= 0.18:  # nothing to zoom on if never settled
+        inset = ax.inset_axes([0.56, bottom, 0.41, min(top - bottom, 0.36)])
+        inset.axhspan(lo, hi, color="0.85", alpha=0.5, lw=0, zorder=0)
+        for v in (lo, hi):
+            inset.axhline(v, color="0.4", lw=0.7, ls=":")
+        if np.isfinite(ts):
+            inset.axvline(ts, color="C3", lw=0.9, ls="-.")
+        inset.plot(t, y, lw=0.9)
+        inset.plot(t, pos(np.broadcast_to(run.reference.at(t)[1], t.shape)), "--", lw=0.8)
+        near = np.abs(theta - target) <= 4 * band
+        first = t[np.argmax(near)] if near.any() else t[0]
+        t0 = ts if np.isfinite(ts) else t[-1]
+        inset.set_xlim(max(t[0], min(first, t0) - 0.1 * (t[-1] - t[0])), t[-1])
+        half = (hi - lo) / 2
+        inset.set_ylim((lo + hi) / 2 - 3 * half, (lo + hi) / 2 + 3 * half)
+        inset.tick_params(labelsize=7)
+        inset.set_title("zoom on the band", fontsize=7)
+        inset.grid(True, alpha=0.3)
+    return "lower right" if up else "upper right"
