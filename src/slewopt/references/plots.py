@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from slewopt._io import atomic_write
 from slewopt.references.response import open_loop_response
@@ -16,15 +17,19 @@ __all__ = ["default_highlight", "plot_comparison", "plot_surfaces"]
 
 def default_highlight(comparison) -> list[str]:
     """The profiles the compare figure draws in colour in its time histories: the first (the
-    baseline, bang-bang), the fastest, every torque-shaped one and the one with the widest
-    robustness band (in that order, each once)."""
+    baseline, bang-bang), every torque-shaped and minimum-time one, and the input-shaped one
+    (a name with ``+``) with the widest robustness band (in that order, each once; without an
+    input-shaped one, the widest band of the others)."""
     ms = list(comparison.metrics)
     if not ms:
         return []
-    widths = [m.robustness.width if np.isfinite(m.robustness.width) else -1.0 for m in ms]
-    picks = [ms[0].name, min(ms, key=lambda m: m.tf).name,
-             *(m.name for m in ms if "torque-shaped" in m.name),
-             ms[int(np.argmax(widths))].name]
+    picks = [ms[0].name, *(m.name for m in ms if "torque-shaped" in m.name
+                           or "minimum-time" in m.name)]
+    rest = [m for m in ms if m.name not in picks]
+    shaped = [m for m in rest if "+" in m.name] or rest
+    if shaped:
+        picks.append(max(shaped, key=lambda m: m.robustness.width
+                         if np.isfinite(m.robustness.width) else -1.0).name)
     return list(dict.fromkeys(picks))
 
 
@@ -92,12 +97,6 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
             ax_y.plot(r.t, length_scale * r.output("tip_deflection"), label=prof.name,
                       **{"lw": 1.1, **style})
     rest = len(comparison.profiles) - sum(p.name in chosen for p in comparison.profiles)
-    if rest:
-        note = f"grey: the other {rest} profile{'s' * (rest > 1)} (colours in the legend)"
-        for ax in (ax_u, ax_y):
-            if ax is not None:
-                ax.text(0.99, 0.02, note, transform=ax.transAxes, ha="right", va="bottom",
-                        fontsize=7, color="0.4")
     if "root_moment" in modal.output_names:
         peaks = [torque_scale * m.peak_root_moment for m in comparison.metrics]
         ypos = np.arange(len(names))
@@ -119,9 +118,10 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
     ax_r.axhline(level, color="k", ls=":", lw=1.2, gid="band_level",
                  label=f"band level {level:.3g} {energy_unit}: the E(tf) threshold of each "
                        f"profile's robustness band")
-    ax_r.annotate(f"band level {level:.3g} {energy_unit}", (0.01, level),
+    ax_r.annotate(f"band level {level:.3g} {energy_unit}", (0.99, level),
                   xycoords=("axes fraction", "data"), xytext=(0, 3),
-                  textcoords="offset points", fontsize=7, va="bottom")
+                  textcoords="offset points", fontsize=7, va="bottom", ha="right", zorder=5,
+                  bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.85))
     ax_u.set(xlabel="time [s]", ylabel=f"{effort} u [{torque_unit}]",
              title=f"Open-loop {effort}")
     if ax_y is not None:
@@ -135,6 +135,9 @@ def plot_comparison(comparison, path=None, sweep=None, angle_unit: str = "rad",
             ax.grid(True, alpha=0.3)
     handles, labels = ax_r.get_legend_handles_labels()
     labels = [f"{n} (highlighted)" if n in chosen else n for n in labels]
+    if rest:  # the grey of the time histories
+        handles.append(Line2D([], [], color="0.72", lw=0.7))
+        labels.append(f"time histories: the other {rest} profile{'s' * (rest > 1)} in grey")
     fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)),
                fontsize=8)
     fig.suptitle(f"Open-loop profiles on rigid + {modal.n_modes - 1} flexible modes")
