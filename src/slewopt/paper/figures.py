@@ -104,13 +104,14 @@ def fig5_7_figure(study, units: DisplayUnits, design: tuple[float, float]) -> Fi
     g = mu.gains
     titles = ("Fig 5: rigid maneuver time (Eq 16)",
               f"Fig 6: open-loop residual energy, rigid + {s.n_flexible} modes",
-              f"Fig 7: tracking bound of Eq 22, law II gains\ng1 = {g[0] * k:.4g} {tq}/rad, "
+              f"Fig 7: Eq 22 bound, g1 = {g[0] * k:.4g} {tq}/rad, "
               f"g2 = {g[1] * k:.4g} {tq}·s/rad, g3 = {g[2]:.3g}")
     for ax, title in zip((ax5, ax6, ax7), titles, strict=True):
         ax.plot(design[1] * k, design[0], "o", mfc="none", mec="r", ms=9, mew=1.5,
                 gid="operating_point",
                 label=f"experiment: alpha {design[0]:g}, u_max {design[1] * k:.4g} {tq}")
-        ax.set(xlabel=f"u_max [{tq}]", ylabel="alpha = dt / t_f", title=title)
+        ax.set(xlabel=f"u_max [{tq}]", ylabel="alpha = dt / t_f")
+        ax.set_title(title, fontsize=9 if ax is ax7 else None)
     for ax in (ax5, ax7):
         ax.legend(fontsize=8, loc="upper right")
     return fig
