@@ -105,7 +105,7 @@ def _settling_band(ax, run, member, pos, readout, t, theta) -> str:
     drawn through ``pos``), with an inset zoomed on the band where the late data leave room for
     it (a run that settles); returns the legend location (the corner away from the data)."""
     band = float(run.metrics.band)
-    start, target = float(theta[0]), float(run.reference.at(t[-1:])[1][-1])
+    start, target = float(theta[0]), float(np.atleast_1d(run.reference.at(t[-1:])[1])[-1])
     slew = abs(target - start)
     frac = f"{100 * band / slew:.3g} % " if slew > 0 else ""
     lo, hi = pos(target - band), pos(target + band)
