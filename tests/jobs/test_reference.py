@@ -217,3 +217,12 @@ def test_references_the_problem_cannot_have_are_refused():
         slewopt.reference(TAMU, "mintime:modes=99", modes=2, elements=8)
     ref = slewopt.reference(two, "zv", modes=1)  # a translation problem: force, position
     assert ref.name == "bang-bang+ZV" and ref.units["peak_torque"] == "N"
+
+
+def test_a_torque_shaped_umax_beyond_the_limit_is_refused():
+    with pytest.raises(ValueError, match=r"umax = 500 ozf\*in exceeds the torque limit 400"):
+        slewopt.reference("problems/tamu1991.toml", "torque-shaped:umax=500", modes=1,
+                          elements=4)
+    ok = slewopt.reference("problems/tamu1991.toml", "torque-shaped:umax=300", modes=1,
+                           elements=4)
+    assert ok.peak_torque == pytest.approx(300.0, rel=1e-9)

@@ -54,8 +54,9 @@ def test_betts_benchmark_matches_the_published_minimum_time(betts):
     d = betts.to_dict()
     assert isinstance(betts, RigidMinTime)
     assert d["verified"], d["reasons"]
-    # within 1e-6 relative of the published value (it is 4e-8 below it)
-    assert abs(d["tf"] / BETTS_TF - 1) < 1e-6
+    # within 1e-6 relative of the published value (the bar); it is 4.1e-8 below it,
+    # so a drift of five times that fails too
+    assert abs(d["tf"] / BETTS_TF - 1) < 2e-7
     assert d["tf_error_estimate"] < 1e-8
     assert d["terminal_angle_error"] < 1e-8 and d["terminal_rate_error"] < 1e-8
     assert d["sign_agreement"] and d["hamiltonian"] < 1e-6

@@ -434,6 +434,11 @@ def build_reference(problem: Problem, spec: str | ReferenceSpec, modal: ModalMod
     if spec.name in ("torque-shaped", "versine"):
         alpha = float(spec.get("alpha", m.alpha))
         umax = u_lim if spec.get("umax") is None else float(spec.get("umax")) / k_eff
+        if umax > u_lim * (1 + 1e-9):
+            raise ValueError(f"reference {spec.text!r}: umax = {umax * k_eff:.6g} "
+                             f"{units.torque} exceeds the torque limit {u_lim * k_eff:.6g} "
+                             f"{units.torque} (the actuator would clip it; raise the limit, "
+                             "e.g. simulate --umax, or lower umax)")
         params = {"alpha": alpha} | ({"umax": umax * k_eff} if spec.name == "torque-shaped"
                                      else {})
         family = TorqueShapedProfile if spec.name == "torque-shaped" else VersineProfile

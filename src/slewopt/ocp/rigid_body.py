@@ -699,14 +699,15 @@ def _first_order(slew: RigidBodySlew, durations, signs, t, x, lam, points: int):
     at_switch = 0.0
     for k in range(durations.size):
         seg = slice(k * points, (k + 1) * points)
-        inner = slice(k * points + points // 4, (k + 1) * points - points // 4)
+        inner = slice(k * points + 1, (k + 1) * points - 1)  # every sample but the switches
         for i in range(3):
             if slew.torque_limit[i] == 0:
                 continue
             want = -signs[k, i]
             s = sigma[inner, i] / scale[i]
-            # a wrong sign beyond rounding (a vanishing arc between simultaneous switches
-            # has sigma ~ 0 on it, which is no contradiction)
+            # a wrong sign beyond rounding anywhere on the arc (sigma -> 0 at its ends, and a
+            # vanishing arc between simultaneous switches has sigma ~ 0 on it: no
+            # contradiction within SIGN_TOL of the function's scale)
             if np.any(want * s < -SIGN_TOL):
                 agree = False
         if k + 1 < durations.size:
