@@ -31,6 +31,7 @@ docs: $(BIN)/slewopt
 
 bench: $(BIN)/slewopt
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
+	$(BIN)/python bench/bench_cli.py
 	$(BIN)/python bench/bench_model.py
 	$(BIN)/python bench/bench_surfaces.py
 	$(BIN)/python bench/bench_fig7.py --sample 100
