@@ -75,7 +75,7 @@ def assumptions(problem: Problem, cfg: PaperConfig) -> tuple[Assumption, ...]:
         Assumption("design inertia of the references and gains",
                    f"{to_display(problem.design_inertia, u.inertia):.5g} "
                    f"{figures.pretty(u.inertia)} (Table 1's printed total)",
-                   f"{src} [design]; shared/paper/NOTES.md"),
+                   f"{src} [design]; docs/paper-notes.md"),
         Assumption("modal damping of the hardware (closed-loop runs)",
                    f"{e.damping_ratio:g}" if e.damping_ratio is not None else "none",
                    f"{src} [experiment] damping_ratio; README 'Why the realistic plant is "
