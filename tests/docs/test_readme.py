@@ -1,4 +1,4 @@
-"""The README's "Using it from Python" section runs as written (every python block, in order,
+"""The guide's (GUIDE.md) "Using it from Python" section runs as written (every python block, in order,
 in one namespace, from the repository root)."""
 
 import os
@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _blocks() -> list[str]:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "GUIDE.md").read_text()
     section = text.split("## Using it from Python", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```python\n(.*?)```", section, re.S)
 
@@ -30,7 +30,7 @@ def test_the_readme_examples_run(capsys):
     try:
         ns: dict = {}
         for block in _blocks():
-            exec(compile(block, "README.md", "exec"), ns)
+            exec(compile(block, "GUIDE.md", "exec"), ns)
     finally:
         os.chdir(here)
     out = capsys.readouterr().out
