@@ -1,4 +1,4 @@
-"""The guide's (GUIDE.md) "Using it from Python" section runs as written (every python block, in order,
+"""The "Using it from Python" section of GUIDE.md runs as written (every python block, in order,
 in one namespace, from the repository root)."""
 
 import os
